@@ -1,0 +1,162 @@
+"""The predefined-time sliding-mode law of Theorem 1 (eq. 13-15), per element.
+
+Evaluated in an algebraically equivalent form that is finite for every finite
+input::
+
+    D   = sqrt|s_a| + |x2|
+    u   = -η (sqrt|s_a| / D) - ā (x2 / D) - k sgn(s)   (= eq. 15, a = ā x2)
+
+with the exp term of η evaluated in log form. Documented saturation (flagged in
+``ControlOutput.saturated``): |η| is capped at ``ETA_MAX``; |x2| at ``X2_MAX``
+and |x1| at ``params.x1_max`` (the value past which s_a leaves double range).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+#: Cap on |η| (eq. 15's reaching term); far beyond any actuator.
+ETA_MAX = 1e150
+LOG_ETA_MAX = math.log(ETA_MAX)
+_LOG2 = math.log(2.0)
+#: Cap on |x2| (x2² stays in double range).
+X2_MAX = 1e140
+#: Below this D = sqrt|s_a| + |x2| the state is the origin and u := 0 (Remark 5).
+D_MIN = 1e-300
+
+
+def sig(x: Any, r: float) -> Any:
+    """sig(x, r) = |x|^r sign(x)."""
+    return np.sign(x) * np.abs(x) ** r
+
+
+class ControlOutput(tuple):
+    """``(u, s, s_a)``, unpackable as a 3-tuple, plus ``saturated``: True
+    (per element) where a documented cap was active."""
+
+    def __new__(cls, u: Any, s: Any, s_a: Any, saturated: Any) -> "ControlOutput":
+        obj = super().__new__(cls, (u, s, s_a))
+        obj.saturated = saturated
+        return obj
+
+    @property
+    def u(self) -> Any:
+        return self[0]
+
+    @property
+    def s(self) -> Any:
+        return self[1]
+
+    @property
+    def s_a(self) -> Any:
+        return self[2]
+
+
+class _ScalarOps:
+    """The few array functions the law needs, for Python floats (fast path)."""
+
+    abs = staticmethod(abs)
+    sqrt = staticmethod(math.sqrt)
+    minimum = staticmethod(min)
+
+    @staticmethod
+    def exp(x: float) -> float:
+        return math.exp(x) if x < 709.0 else math.inf
+
+    @staticmethod
+    def sign(x: float) -> float:
+        return float((x > 0.0) - (x < 0.0))
+
+    @staticmethod
+    def log(x: float) -> float:
+        return math.log(x) if x > 0.0 else -math.inf
+
+    @staticmethod
+    def clip(x: float, lo: float, hi: float) -> float:
+        return lo if x < lo else hi if x > hi else x
+
+
+class _ArrayOps:
+    abs = staticmethod(np.abs)
+    sqrt = staticmethod(np.sqrt)
+    exp = staticmethod(np.exp)
+    minimum = staticmethod(np.minimum)
+    sign = staticmethod(np.sign)
+    log = staticmethod(np.log)
+    clip = staticmethod(np.clip)
+
+
+def surface(e1: Any, e2: Any, params) -> tuple[Any, Any]:
+    """(s, s_a) of eq. (13)-(14) (no clamping; for analysis and tests)."""
+    s_a = sig(e2, 2.0) + params.c1 * (params.alpha1 * sig(e1, params.p1) + params.beta1 * sig(e1, params.q1))  # (13)
+    return e2 + sig(s_a, 0.5), s_a  # (14)
+
+
+def eta(s: Any, params, *, boundary_layer: bool = True) -> Any:
+    """η(s) = γ2 2^(1-β2q2) exp(α2 2^(-p2) |s|^(2p2)) sig(s, 2β2q2-3) (Remark 12
+    smoothing with s0 when ``boundary_layer``), in log form, capped at ETA_MAX."""
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        return _eta(_ArrayOps, np.asarray(s, dtype=float), params, boundary_layer)[0]
+
+
+def _eta(ops, s, prm, boundary_layer: bool):
+    """(η, saturated); ``ops`` is _ScalarOps or _ArrayOps."""
+    bq = prm.beta2 * prm.q2
+    abs_s = ops.abs(s)
+    log_s = ops.log(abs_s)
+    # log|η| = log(γ2 2^(1-β2q2)) + α2 2^(-p2) |s|^(2p2) + (2β2q2-3) log|s|
+    log_eta = (
+        math.log(prm.gamma2) + (1.0 - bq) * _LOG2
+        + prm.alpha2 * 2.0 ** (-prm.p2) * ops.exp(2.0 * prm.p2 * log_s)
+        + (2.0 * bq - 3.0) * log_s
+    )
+    if boundary_layer and prm.s0 > 0.0:  # Remark 12: s|s|^r/(|s| + s0)
+        log_eta = log_eta + log_s - ops.log(abs_s + prm.s0)
+    saturated = log_eta > LOG_ETA_MAX
+    return ops.sign(s) * ops.exp(ops.minimum(log_eta, LOG_ETA_MAX)), saturated
+
+
+def _law(ops, x1, x2, kk, prm):
+    """Eq. (13)-(15) for either backend; returns (u, s, s_a, saturated)."""
+    clamp = (ops.abs(x1) > prm.x1_max) | (ops.abs(x2) > X2_MAX)
+    x1 = ops.clip(x1, -prm.x1_max, prm.x1_max)
+    x2 = ops.clip(x2, -X2_MAX, X2_MAX)
+    a1 = ops.abs(x1)
+    c1 = prm.c1
+    s_a = x2 * ops.abs(x2) + c1 * ops.sign(x1) * (prm.alpha1 * a1**prm.p1 + prm.beta1 * a1**prm.q1)  # (13)
+    root = ops.sqrt(ops.abs(s_a))
+    s = x2 + ops.sign(s_a) * root  # (14)
+    eta_s, eta_sat = _eta(ops, s, prm, True)
+    abar = 0.5 * c1 * (prm.alpha1 * prm.p1 * a1 ** (prm.p1 - 1.0) + prm.beta1 * prm.q1 * a1 ** (prm.q1 - 1.0))  # a = abar x2
+    if prm.s0 > 0.0 and prm.boundary_layer == "both":
+        switch = kk * s / (ops.abs(s) + prm.s0)
+    else:
+        switch = kk * ops.sign(s)
+    d = root + ops.abs(x2)
+    d = d + (d < D_MIN)  # at the origin root = x2 = 0, so u = -k sgn(0) = 0 (Remark 5)
+    # (15) as -η sqrt|s_a|/D - ā x2/D - k sgn s; both ratios lie in [-1, 1]
+    u = -(eta_s * (root / d) + abar * (x2 / d)) - switch
+    return u, s, s_a, clamp | eta_sat
+
+
+def control_law(e1: Any, e2: Any, params, k: Any = 0.0) -> ControlOutput:
+    """Eq. (15)/(26): ``(u, s, s_a)`` for e1' = e2, e2' = u + Δ, elementwise.
+
+    ``e1``, ``e2``, ``k`` broadcast (scalars or arrays). With ``params.s0 > 0``
+    the boundary layer of Remark 12 smooths sig(s, 2β2q2-3) and, when
+    ``params.boundary_layer == "both"``, also k sign(s) -> k s/(|s| + s0).
+    Finite for every finite input; see the module docstring for the caps.
+    Python-float inputs take a scalar fast path and return floats.
+    """
+    if type(e1) is float and type(e2) is float and type(k) is float:
+        return ControlOutput(*_law(_ScalarOps, e1, e2, k, params))
+    x1 = np.asarray(e1, dtype=float)
+    x2 = np.asarray(e2, dtype=float)
+    kk = np.asarray(k, dtype=float)
+    if x1.ndim == 0 and x2.ndim == 0 and kk.ndim == 0:
+        return ControlOutput(*_law(_ScalarOps, float(x1), float(x2), float(kk), params))
+    x1, x2, kk = np.broadcast_arrays(x1, x2, kk)
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        return ControlOutput(*_law(_ArrayOps, x1, x2, kk, params))

@@ -1,0 +1,1 @@
+"""Controllers: the paper's laws and the baselines, behind small interfaces."""

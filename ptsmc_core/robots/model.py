@@ -1,0 +1,196 @@
+"""RobotModel: the Pinocchio-backed rigid-body model shared by controllers and simulators.
+
+The manipulator dynamics are ``M(q) ddq + C(q, dq) dq + G(q) = tau``. Pinocchio computes every
+term (including ``model.armature`` on the diagonal of M); this class only fixes the conventions:
+float arrays of shape (nv,) / (nv, nv), a symmetric M, and limits where ``np.inf`` = unlimited.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+_PIN_UNLIMITED = np.finfo(float).max
+
+ArrayLike = Sequence[float] | np.ndarray
+
+
+def _vec(values: ArrayLike) -> np.ndarray:
+    return np.asarray(values, dtype=float)
+
+
+def _read_only(values: ArrayLike) -> np.ndarray:
+    array = np.array(values, dtype=float)
+    array.flags.writeable = False
+    return array
+
+
+def _unlimited_as_inf(limits: ArrayLike) -> np.ndarray:
+    """Map Pinocchio's "no limit" encodings (0, max double, inf, nan) to np.inf."""
+    limits = _vec(limits)
+    return np.where(np.isfinite(limits) & (limits > 0.0) & (limits < _PIN_UNLIMITED), limits, np.inf)
+
+
+def _check_one_dof_joints(model: pin.Model, name: str) -> None:
+    bad = [
+        f"{model.names[j]!r} ({model.joints[j].shortname()}, nq={model.nqs[j]}, nv={model.nvs[j]})"
+        for j in range(1, model.njoints)
+        if model.nqs[j] != 1 or model.nvs[j] != 1
+    ]
+    if bad:
+        raise ValueError(
+            f"{name}: RobotModel needs nq == nv with one-DOF revolute/prismatic joints on a fixed base, "
+            f"got nq={model.nq}, nv={model.nv}; unsupported joints: {', '.join(bad)}"
+        )
+
+
+def add_point_mass_link(
+    model: pin.Model,
+    parent_link: str,
+    joint: pin.JointModel,
+    offset: Sequence[float],
+    joint_name: str,
+    link_name: str,
+    mass: float,
+    lever: Sequence[float],
+) -> None:
+    """Add ``joint`` at ``offset`` in ``parent_link``'s frame ("universe" for the base), carrying
+    a point mass at ``lever`` in the new link ``link_name``.
+
+    Joint and body frames are added too: Pinocchio's frame-based algorithms (e.g.
+    ``buildReducedModel``) need them.
+    """
+    parent_frame = model.getFrameId(parent_link)
+    placement = pin.SE3(np.eye(3), _vec(offset))
+    joint_id = model.addJoint(model.frames[parent_frame].parentJoint, joint, placement, joint_name)
+    joint_frame = model.addJointFrame(joint_id, parent_frame)
+    point_mass = pin.Inertia(mass, _vec(lever), np.zeros((3, 3)))
+    model.appendBodyToJoint(joint_id, point_mass, pin.SE3.Identity())
+    model.addBodyFrame(link_name, joint_id, pin.SE3.Identity(), joint_frame)
+
+
+class RobotModel:
+    """A fixed-base manipulator with one-DOF joints: a ``pin.Model`` and its own ``pin.Data``.
+
+    The wrapper takes ownership of ``model`` (it is not copied; use :meth:`copy` for an independent
+    one). ``effort_limit`` overrides the model's limits and is written back into it; limits that
+    are 0 / unlimited in the model are reported as ``np.inf``, and so are position ranges with
+    lower >= upper (URDF joints without ``<limit>`` load as [0, 0]). ``joint_names`` defaults to
+    the model's; ``home`` is a nominal start configuration (default: zeros).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        name: str,
+        label: str | None = None,
+        joint_names: Sequence[str] | None = None,
+        effort_limit: ArrayLike | None = None,
+        home: ArrayLike | None = None,
+    ) -> None:
+        _check_one_dof_joints(model, name)
+        nv = model.nv
+        self.model = model
+        self.data = model.createData()
+        self.name = name
+        self.label = label if label is not None else name
+        names = list(model.names)[1:] if joint_names is None else [str(n) for n in joint_names]
+        if len(names) != nv:
+            raise ValueError(f"{name}: expected {nv} joint names, got {names}")
+        self.joint_names = names
+        if effort_limit is not None:
+            limits = _vec(effort_limit)
+            if limits.shape != (nv,) or np.any(~(limits > 0.0)):
+                raise ValueError(
+                    f"{name}: effort_limit must be {nv} positive values (inf = unlimited), got {effort_limit!r}"
+                )
+            model.upperEffortLimit = np.minimum(limits, _PIN_UNLIMITED)
+            model.lowerEffortLimit = -np.minimum(limits, _PIN_UNLIMITED)
+        self._effort_limit = _read_only(_unlimited_as_inf(model.effortLimit))
+        self._velocity_limit = _read_only(_unlimited_as_inf(model.velocityLimit))
+        lower, upper = _vec(model.lowerPositionLimit), _vec(model.upperPositionLimit)
+        unset = ~(lower < upper)
+        self._position_limits = (
+            _read_only(np.where(unset | (lower <= -_PIN_UNLIMITED), -np.inf, lower)),
+            _read_only(np.where(unset | (upper >= _PIN_UNLIMITED), np.inf, upper)),
+        )
+        home_q = np.zeros(nv) if home is None else _vec(home)
+        if home_q.shape != (nv,):
+            raise ValueError(f"{name}: home must have {nv} values, got {home!r}")
+        self._home = _read_only(home_q)
+        self._lower = np.tril_indices(nv, -1)
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        return self.model.nv
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Symmetric torque/force bound per joint, ``np.inf`` where unlimited (read-only)."""
+        return self._effort_limit
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """Joint speed bound, ``np.inf`` where unlimited (read-only)."""
+        return self._velocity_limit
+
+    @property
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) joint bounds, ``-inf`` / ``inf`` where unlimited (read-only)."""
+        return self._position_limits
+
+    @property
+    def home(self) -> np.ndarray:
+        """Nominal start configuration (read-only)."""
+        return self._home
+
+    @property
+    def armature(self) -> np.ndarray:
+        """Rotor inertia added to the diagonal of M (a copy of ``model.armature``)."""
+        return np.array(self.model.armature, dtype=float)
+
+    def mass_matrix(self, q: ArrayLike) -> np.ndarray:
+        """Joint-space inertia matrix M(q), symmetric, armature included."""
+        M = pin.crba(self.model, self.data, _vec(q))
+        M[self._lower] = M.T[self._lower]
+        return M
+
+    def nonlinear_effects(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
+        """C(q, dq) dq + G(q)."""
+        return pin.nonLinearEffects(self.model, self.data, _vec(q), _vec(dq))
+
+    def gravity(self, q: ArrayLike) -> np.ndarray:
+        """Generalized gravity G(q)."""
+        return pin.computeGeneralizedGravity(self.model, self.data, _vec(q))
+
+    def coriolis_matrix(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
+        """Coriolis matrix C(q, dq), with dM/dt - 2C skew-symmetric."""
+        return pin.computeCoriolisMatrix(self.model, self.data, _vec(q), _vec(dq))
+
+    def forward_dynamics(self, q: ArrayLike, dq: ArrayLike, tau: ArrayLike) -> np.ndarray:
+        """ddq = M^-1 (tau - C dq - G) by the articulated-body algorithm."""
+        return pin.aba(self.model, self.data, _vec(q), _vec(dq), _vec(tau))
+
+    def inverse_dynamics(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> np.ndarray:
+        """tau = M ddq + C dq + G by recursive Newton-Euler."""
+        return pin.rnea(self.model, self.data, _vec(q), _vec(dq), _vec(ddq))
+
+    def copy(self) -> RobotModel:
+        """An independent RobotModel (copied pin.Model, fresh pin.Data)."""
+        return self.with_effort_limit(self._effort_limit)
+
+    def with_effort_limit(self, limits: ArrayLike) -> RobotModel:
+        """A copy with different effort limits (``np.inf`` = unlimited)."""
+        return RobotModel(self.model.copy(), self.name, self.label, self.joint_names, limits, self._home)
+
+    def __repr__(self) -> str:
+        return (
+            f"RobotModel(name={self.name!r}, label={self.label!r}, nv={self.nv}, "
+            f"joints={self.joint_names}, effort_limit={self._effort_limit.tolist()})"
+        )

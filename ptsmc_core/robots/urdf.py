@@ -1,0 +1,207 @@
+"""RobotModels from URDF files, URDF strings and example-robot-data (ERD 5.0.0) robots.
+
+URDF has no armature field, so ``armature`` is set after loading. Options are applied in this order:
+``inertia_scale`` / ``mass_scale`` on every body, then the ``joints`` subset (the other joints are
+locked at the neutral configuration with ``pin.buildReducedModel``), then ``armature`` and
+``effort_limit`` (both sized for the kept joints). Pinocchio's ``aba`` ignores URDF damping and
+friction (``model.damping`` / ``model.friction``).
+
+ERD quirks handled here: ``double_pendulum_simple`` declares all its limits as 0, so it gets the
+defaults in :data:`ERD_LIMIT_DEFAULTS` (effort 5 N m, velocity 10 rad/s, position unlimited);
+``panda`` keeps its 7 arm joints by default (the fingers are locked at 0). Floating-base robots
+(e.g. ``so100``) are rejected, and ``ur3`` in ERD 5.0.0 loads the UR5.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .model import ArrayLike, RobotModel
+
+ERD_ROBOTS = ("double_pendulum_simple", "ur5", "panda")
+"""The example-robot-data robots this project tests; other fixed-base ERD names also load."""
+
+ERD_DEFAULT_JOINTS: dict[str, tuple[str, ...]] = {
+    "panda": tuple(f"panda_joint{i}" for i in range(1, 8)),
+}
+
+HOME_CONFIGURATIONS: dict[str, tuple[float, ...]] = {
+    "panda": (0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4),
+}
+"""Home configurations over ``ERD_DEFAULT_JOINTS[name]`` (exact values of the SRDF "default" pose)."""
+
+ERD_LIMIT_DEFAULTS: dict[str, dict[str, float]] = {
+    "double_pendulum_simple": {"effort": 5.0, "velocity": 10.0},
+}
+"""Replacement effort [N m] and velocity [rad/s] limits for ERD robots whose URDF limits are all 0."""
+
+_FLOATING_JOINTS = ("JointModelFreeFlyer", "JointModelPlanar")
+_PIN_UNLIMITED = np.finfo(float).max
+
+
+def _vector(values: ArrayLike, size: int, what: str, name: str) -> np.ndarray:
+    array = np.asarray(values, dtype=float)
+    if array.shape != (size,):
+        raise ValueError(f"{name}: {what} must have {size} values (one per joint), got {values!r}")
+    return array
+
+
+def _scale_inertias(model: pin.Model, inertia_scale: float, mass_scale: float, name: str) -> None:
+    for scale, what in ((inertia_scale, "inertia_scale"), (mass_scale, "mass_scale")):
+        if not (np.isfinite(scale) and scale > 0.0):
+            raise ValueError(f"{name}: {what} must be a positive number, got {scale!r}")
+    for i in range(1, model.njoints):
+        body = model.inertias[i]
+        mass = body.mass * inertia_scale * mass_scale
+        model.inertias[i] = pin.Inertia(mass, body.lever, body.inertia * inertia_scale)
+
+
+def _joint_ids(model: pin.Model, joints: Sequence[str], name: str) -> list[int]:
+    available = list(model.names)[1:]
+    unknown = [j for j in joints if j not in available]
+    if unknown:
+        raise ValueError(f"{name}: unknown joint(s) {unknown}; available joints: {available}")
+    if len(set(joints)) != len(joints):
+        raise ValueError(f"{name}: duplicate joints in {list(joints)}")
+    ids = [model.getJointId(j) for j in joints]
+    if ids != sorted(ids):
+        in_order = [model.names[i] for i in sorted(ids)]
+        raise ValueError(f"{name}: joints must follow the model's kinematic order {in_order}, got {list(joints)}")
+    return ids
+
+
+def configure_model(
+    model: pin.Model,
+    *,
+    name: str,
+    label: str | None = None,
+    joints: Sequence[str] | None = None,
+    armature: ArrayLike | None = None,
+    effort_limit: ArrayLike | None = None,
+    inertia_scale: float = 1.0,
+    mass_scale: float = 1.0,
+    home: ArrayLike | None = None,
+) -> RobotModel:
+    """Apply the loading options to ``model`` (modified in place) and wrap it.
+
+    ``home`` is over the full model's joints and is restricted to the kept ones.
+    """
+    for j in range(1, model.njoints):
+        if model.joints[j].shortname() in _FLOATING_JOINTS:
+            raise ValueError(
+                f"{name} has a floating base (joint {model.names[j]!r} is {model.joints[j].shortname()}); "
+                "only fixed-base manipulators are supported"
+            )
+    home_q = np.zeros(model.nq) if home is None else _vector(home, model.nq, "home", name)
+    _scale_inertias(model, inertia_scale, mass_scale, name)
+    if joints is not None:
+        keep = _joint_ids(model, joints, name)
+        home_q = np.array([home_q[model.idx_qs[j]] for j in keep])
+        locked = [j for j in range(1, model.njoints) if j not in keep]
+        if locked:
+            model = pin.buildReducedModel(model, locked, pin.neutral(model))
+    if armature is not None:
+        rotor = _vector(armature, model.nv, "armature", name)
+        if np.any(~(rotor >= 0.0)):
+            raise ValueError(f"{name}: armature must be non-negative, got {rotor.tolist()}")
+        model.armature = rotor
+    if effort_limit is not None:
+        effort_limit = _vector(effort_limit, model.nv, "effort_limit", name)
+    return RobotModel(model, name, label, effort_limit=effort_limit, home=home_q)
+
+
+def from_urdf(
+    source: str | os.PathLike,
+    *,
+    armature: ArrayLike | None = None,
+    joints: Sequence[str] | None = None,
+    effort_limit: ArrayLike | None = None,
+    inertia_scale: float = 1.0,
+    mass_scale: float = 1.0,
+    name: str | None = None,
+) -> RobotModel:
+    """Load a fixed-base robot from a URDF file path or a URDF XML string (detected by ``<robot``)."""
+    if isinstance(source, str) and "<robot" in source:
+        model = pin.buildModelFromXML(source)
+        default_name = model.name or "urdf_robot"
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise FileNotFoundError(f"URDF file not found: {path}")
+        model = pin.buildModelFromUrdf(str(path))
+        default_name = model.name or path.stem
+    name = name or default_name
+    return configure_model(
+        model,
+        name=name,
+        label=f"{name} (URDF)",
+        joints=joints,
+        armature=armature,
+        effort_limit=effort_limit,
+        inertia_scale=inertia_scale,
+        mass_scale=mass_scale,
+    )
+
+
+@lru_cache(maxsize=None)
+def _load_erd(name: str) -> tuple[pin.Model, np.ndarray]:
+    import example_robot_data as erd
+
+    if name not in erd.ROBOTS:
+        raise ValueError(f"unknown example-robot-data robot {name!r}; available: {sorted(erd.ROBOTS)}")
+    robot = erd.load(name)
+    return robot.model, np.array(robot.q0, dtype=float)
+
+
+def example_robot_data_names() -> tuple[str, ...]:
+    """All robot names of the installed example-robot-data loader."""
+    import example_robot_data as erd
+
+    return tuple(sorted(erd.ROBOTS))
+
+
+def from_example_robot_data(
+    name: str,
+    *,
+    armature: ArrayLike | None = None,
+    joints: Sequence[str] | None = None,
+    effort_limit: ArrayLike | None = None,
+    inertia_scale: float = 1.0,
+    mass_scale: float = 1.0,
+) -> RobotModel:
+    """Load ``example_robot_data.load(name)`` (cached; each call returns an independent model).
+
+    ``home`` is the loader's SRDF pose, or :data:`HOME_CONFIGURATIONS` where defined.
+    """
+    cached, q0 = _load_erd(name)
+    model = cached.copy()
+    home = q0.copy()
+    default_joints = ERD_DEFAULT_JOINTS.get(name)
+    if name in HOME_CONFIGURATIONS:
+        for joint, value in zip(default_joints, HOME_CONFIGURATIONS[name]):
+            home[model.idx_qs[model.getJointId(joint)]] = value
+    if name in ERD_LIMIT_DEFAULTS:
+        limits = ERD_LIMIT_DEFAULTS[name]
+        model.upperEffortLimit = np.full(model.nv, limits["effort"])
+        model.lowerEffortLimit = np.full(model.nv, -limits["effort"])
+        model.upperVelocityLimit = np.full(model.nv, limits["velocity"])
+        model.lowerVelocityLimit = np.full(model.nv, -limits["velocity"])
+        model.lowerPositionLimit = np.full(model.nq, -_PIN_UNLIMITED)
+        model.upperPositionLimit = np.full(model.nq, _PIN_UNLIMITED)
+    return configure_model(
+        model,
+        name=name,
+        label=f"{name} (example-robot-data)",
+        joints=default_joints if joints is None else joints,
+        armature=armature,
+        effort_limit=effort_limit,
+        inertia_scale=inertia_scale,
+        mass_scale=mass_scale,
+        home=home,
+    )
