@@ -101,11 +101,9 @@ def eta(s: Any, params, *, boundary_layer: bool = True) -> Any:
         return _eta(_ArrayOps, np.asarray(s, dtype=float), params, boundary_layer)[0]
 
 
-def _eta(ops, s, prm, boundary_layer: bool):
-    """(η, saturated); ``ops`` is _ScalarOps or _ArrayOps."""
+def _log_eta(ops, log_s, abs_s, prm, boundary_layer: bool):
+    """log|η| from log|s| (and |s| for the boundary layer)."""
     bq = prm.beta2 * prm.q2
-    abs_s = ops.abs(s)
-    log_s = ops.log(abs_s)
     # log|η| = log(γ2 2^(1-β2q2)) + α2 2^(-p2) |s|^(2p2) + (2β2q2-3) log|s|
     log_eta = (
         math.log(prm.gamma2) + (1.0 - bq) * _LOG2
@@ -114,8 +112,20 @@ def _eta(ops, s, prm, boundary_layer: bool):
     )
     if boundary_layer and prm.s0 > 0.0:  # Remark 12: s|s|^r/(|s| + s0)
         log_eta = log_eta + log_s - ops.log(abs_s + prm.s0)
+    return log_eta
+
+
+def _eta(ops, s, prm, boundary_layer: bool):
+    """(η, saturated); ``ops`` is _ScalarOps or _ArrayOps."""
+    abs_s = ops.abs(s)
+    log_eta = _log_eta(ops, ops.log(abs_s), abs_s, prm, boundary_layer)
     saturated = log_eta > LOG_ETA_MAX
     return ops.sign(s) * ops.exp(ops.minimum(log_eta, LOG_ETA_MAX)), saturated
+
+
+def log_abs_eta(log_s: float, params, *, boundary_layer: bool = True) -> float:
+    """log|η(s)| as a function of log|s| (uncapped; for quadrature)."""
+    return _log_eta(_ScalarOps, log_s, math.exp(log_s), params, boundary_layer)
 
 
 def _law(ops, x1, x2, kk, prm):

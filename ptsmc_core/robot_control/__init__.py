@@ -1,0 +1,1 @@
+"""Controllers for n-joint manipulators: Theorems 2-3 and the robot baselines."""

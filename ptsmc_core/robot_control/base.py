@@ -1,0 +1,111 @@
+"""The interface every robot controller implements.
+
+``tau = controller.update(t, q, dq, ref)`` once per control period (the
+simulator holds tau constant over the period: zero-order hold). Stateful
+controllers (adaptive estimates, integral terms) integrate their own states
+over the elapsed time between calls, so the same object runs offline and
+inside the ROS controller node.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol, Sequence
+
+import numpy as np
+
+from .schema import per_joint
+
+if TYPE_CHECKING:
+    from ..robots import RobotModel
+
+ArrayLike = Sequence[float] | np.ndarray
+
+
+@dataclass(frozen=True)
+class RefSample:
+    """Desired joint position, velocity and acceleration at one instant."""
+
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+
+
+@dataclass
+class ControllerOutput:
+    """What a controller reports besides tau (for logging and ROS topics).
+
+    ``signals`` maps a name ("s", "s_a", "k", "b0_hat", ...) to a per-joint
+    array; ``saturated`` is True when a numerical cap or the effort limit was
+    active in this update.
+    """
+
+    tau: np.ndarray
+    e: np.ndarray
+    de: np.ndarray
+    signals: dict[str, np.ndarray] = field(default_factory=dict)
+    saturated: bool = False
+    effort_clamped: bool = False
+
+
+class RobotController(Protocol):
+    name: str  #: machine name: "proposed", "proposed_adaptive", "nftsmc", ...
+    label: str  #: human label; reconstructed laws end with "(reconstructed)"
+
+    def update(self, t: float, q: np.ndarray, dq: np.ndarray, ref: RefSample) -> np.ndarray:
+        """Joint torques for the state (t, q, dq); also sets ``self.last``."""
+
+    def reset(self) -> None:
+        """Forget integral/adaptive states (back to their initial values)."""
+
+    @property
+    def last(self) -> ControllerOutput | None:
+        """The full output of the most recent update."""
+
+
+class NominalModelController:
+    """Shared plumbing for controllers built on a nominal model: the
+    computed-torque output ``τ = M0(q) acc + C0(q, dq) dq + G0(q)`` (one RNEA
+    call), the optional effort clamp and ``last``.
+
+    ``effort_limit``: one value per joint or one for all; ``None`` takes the
+    nominal model's limits; ``inf`` entries are unlimited.
+    """
+
+    name: str
+    label: str
+
+    def __init__(self, nominal: RobotModel, effort_limit: ArrayLike | None = None) -> None:
+        self.nominal = nominal
+        self.n = nominal.nv
+        self._last: ControllerOutput | None = None
+        self.set_effort_limit(effort_limit)
+
+    @property
+    def last(self) -> ControllerOutput | None:
+        return self._last
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """The clamp bound per joint (``inf`` = unlimited)."""
+        return self._effort_limit
+
+    def set_effort_limit(self, effort_limit: ArrayLike | None) -> None:
+        limit = self.nominal.effort_limit if effort_limit is None else effort_limit
+        self._effort_limit = per_joint("effort_limit", limit, self.n, positive=True)
+        self._clamp = bool(np.isfinite(self._effort_limit).any())
+
+    def _torque(self, q: np.ndarray, dq: np.ndarray, acc: np.ndarray) -> np.ndarray:
+        return self.nominal.inverse_dynamics(q, dq, acc)
+
+    def _finish(
+        self, tau: np.ndarray, e: np.ndarray, de: np.ndarray, signals: dict[str, np.ndarray], saturated: bool
+    ) -> np.ndarray:
+        """Clamp ``tau`` to ±effort_limit, record ``last`` and return tau."""
+        clamped = False
+        if self._clamp:
+            lim = self._effort_limit
+            if (np.abs(tau) > lim).any():
+                tau = np.clip(tau, -lim, lim)
+                clamped = True
+        self._last = ControllerOutput(tau, e, de, signals, bool(saturated) or clamped, clamped)
+        return tau
