@@ -1,0 +1,125 @@
+"""Robot-controller parameters (Theorems 2-3, robot baselines), declared once.
+
+``ROBOT_CONTROL_SCHEMA = PTSMC_SCHEMA + ROBOT_GAINS_SCHEMA``: the law's
+parameters (Tc1, Tc2, alpha1, ..., s0) plus the per-joint bounds, adaptive
+gains, baseline gains and the effort limit. These names are the ROS
+controller node's parameter names.
+
+Per-joint arrays (``b0``, ``b1``, ``b2``, ``b*_hat_init``, ``effort_limit``)
+hold one value per joint, or a single value used for every joint; the number
+of joints is known only when a controller is built on a model, so
+:func:`per_joint` checks the length there.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..params import PTSMC_SCHEMA
+from ..schema import NONNEGATIVE, POSITIVE, Field, Interval, Rule, Schema, open_interval
+
+#: Values of the ``controller`` parameter.
+CONTROLLER_NAMES = ("ptsmc", "adaptive", "nftsmc", "fixed_tsmc", "sopsmc")
+
+_TIME = Interval(1e-3, 1e3)
+_UNIT = open_interval(0.0, 1.0)
+
+
+def _f(name: str, default: Any, description: str, interval: Interval | None = NONNEGATIVE,
+       kind: str = "double", group: str = "", unit: str = "") -> Field:
+    return Field(name, kind, default, description, interval, unit=unit, group=group)
+
+
+ROBOT_GAINS_SCHEMA = Schema.of(
+    [
+        Field("controller", "string", "ptsmc",
+              "control law: ptsmc (Theorem 2), adaptive (Theorem 3), nftsmc, fixed_tsmc, sopsmc (baselines)",
+              choices=CONTROLLER_NAMES, group="controller"),
+        # Theorem 2 (eq. 24): k_i = b0_i + b1_i |q_i| + b2_i |dq_i|^2
+        _f("b0", (9.5,), "constant part of the uncertainty bound k_i (eq. 24); one value per joint or one for all",
+           kind="double_array", group="ptsmc"),
+        _f("b1", (2.2,), "abs(q_i) coefficient of the uncertainty bound k_i (eq. 24); per joint or one for all",
+           kind="double_array", group="ptsmc"),
+        _f("b2", (2.8,), "dq_i^2 coefficient of the uncertainty bound k_i (eq. 24); per joint or one for all",
+           kind="double_array", group="ptsmc"),
+        # Theorem 3 (eq. 27-28)
+        _f("lambda0", 0.3, "adaptation rate of b0_hat (eq. 28)", group="adaptive"),
+        _f("lambda1", 0.3, "adaptation rate of b1_hat (eq. 28)", group="adaptive"),
+        _f("lambda2", 0.1, "adaptation rate of b2_hat (eq. 28)", group="adaptive"),
+        _f("b0_hat_init", (0.0,), "initial estimate b0_hat(0) (eq. 28); per joint or one for all",
+           kind="double_array", group="adaptive"),
+        _f("b1_hat_init", (0.0,), "initial estimate b1_hat(0) (eq. 28); per joint or one for all",
+           kind="double_array", group="adaptive"),
+        _f("b2_hat_init", (0.0,), "initial estimate b2_hat(0) (eq. 28); per joint or one for all",
+           kind="double_array", group="adaptive"),
+        _f("sqrt_sa_min", 1e-6, "floor on sqrt(abs(s_a)) in the adaptive weight abs(e2)/sqrt(abs(s_a)) (guard of spec section 4)",
+           Interval(1e-12, 1e3), group="adaptive"),
+        _f("leakage", 0.0, "leakage rate pulling the estimates back to their initial values (0 = the paper's laws)",
+           group="adaptive", unit="1/s"),
+        _f("b_hat_max", math.inf, "projection bound on every estimate (inf = off, the paper's laws)",
+           POSITIVE, group="adaptive"),
+        # NFTSMC (spec 7a, Yang & Yang 2011)
+        _f("nftsmc_gamma1", 5.0, "NFTSMC exponent on e (Gamma1), > nftsmc_gamma2", open_interval(1.0, None), group="nftsmc"),
+        _f("nftsmc_gamma2", 5.0 / 3.0, "NFTSMC exponent on de (Gamma2), 1 < gamma2 < 2", open_interval(1.0, 2.0), group="nftsmc"),
+        _f("nftsmc_M1", 1.0, "NFTSMC switching margin M1", group="nftsmc"),
+        _f("nftsmc_M2", 2.0, "NFTSMC linear reaching gain M2", group="nftsmc"),
+        _f("nftsmc_b0", 12.0, "NFTSMC uncertainty bound, constant part", group="nftsmc"),
+        _f("nftsmc_b1", 2.2, "NFTSMC uncertainty bound, norm(q) coefficient", group="nftsmc"),
+        _f("nftsmc_b2", 2.8, "NFTSMC uncertainty bound, norm(dq)^2 coefficient", group="nftsmc"),
+        # Fixed TSMC (spec 7b, reconstructed)
+        _f("fixed_tsmc_delta", 0.01, "Fixed TSMC: width of the linear zone of psi(e) around e = 0", POSITIVE, group="fixed_tsmc"),
+        _f("fixed_tsmc_p", 0.5, "Fixed TSMC: low power p of psi(e) and of sig(s, p)", _UNIT, group="fixed_tsmc"),
+        _f("fixed_tsmc_q", 1.2, "Fixed TSMC: high power q of psi(e)", open_interval(0.0, None), group="fixed_tsmc"),
+        _f("fixed_tsmc_r", 1.2, "Fixed TSMC: power r of sig(s, r), r > 1", open_interval(1.0, None), group="fixed_tsmc"),
+        _f("fixed_tsmc_k", 1.0, "Fixed TSMC: outer power k of psi(e)", POSITIVE, group="fixed_tsmc"),
+        _f("fixed_tsmc_K0", 5.0, "Fixed TSMC: linear gain K0 on s", group="fixed_tsmc"),
+        _f("fixed_tsmc_K1", 10.0, "Fixed TSMC: gain K1 on sig(s, p)", group="fixed_tsmc"),
+        _f("fixed_tsmc_K2", 10.0, "Fixed TSMC: gain K2 on sig(s, r)", group="fixed_tsmc"),
+        _f("fixed_tsmc_b0", 12.0, "Fixed TSMC: switching gain, constant part", group="fixed_tsmc"),
+        _f("fixed_tsmc_b1", 12.0, "Fixed TSMC: switching gain, norm(dq) coefficient", group="fixed_tsmc"),
+        # SOPSMC (spec 7c = 6c per joint, reconstructed)
+        _f("sopsmc_k", 0.0, "SOPSMC: switching gain k on sign(xi)", group="sopsmc"),
+        _f("sopsmc_Tc0", 0.5, "SOPSMC: predefined time of the integral surface xi", _TIME, group="sopsmc", unit="s"),
+        _f("sopsmc_Tc1", 1.0, "SOPSMC: predefined time of the sliding phase", _TIME, group="sopsmc", unit="s"),
+        _f("sopsmc_Tc2", 1.0, "SOPSMC: predefined time of the reaching phase", _TIME, group="sopsmc", unit="s"),
+        _f("sopsmc_m0", 1.0, "SOPSMC: shape factor m0 of Phi(xi)", POSITIVE, group="sopsmc"),
+        _f("sopsmc_m1", 1.0, "SOPSMC: shape factor m1 of Phi(e)", POSITIVE, group="sopsmc"),
+        _f("sopsmc_m2", 1.0, "SOPSMC: shape factor m2 of Phi(sigma)", POSITIVE, group="sopsmc"),
+        _f("sopsmc_q0", 0.5, "SOPSMC: power q0 of Phi(xi), 0 < q0 < 1", _UNIT, group="sopsmc"),
+        _f("sopsmc_q1", 0.3, "SOPSMC: power q1 of Phi(e), 0 < q1 < 1", _UNIT, group="sopsmc"),
+        _f("sopsmc_q2", 0.5, "SOPSMC: power q2 of Phi(sigma), 0 < q2 < 1", _UNIT, group="sopsmc"),
+        # output
+        _f("effort_limit", (), "clamp abs(tau_i) to this (N m or N); empty = the nominal model's limits (inf = none)",
+           POSITIVE, kind="double_array", group="output"),
+    ],
+    [
+        Rule("nftsmc_gamma1 - nftsmc_gamma2", ("nftsmc_gamma1", "nftsmc_gamma2"),
+             lambda v: v["nftsmc_gamma1"] - v["nftsmc_gamma2"], open_interval(0.0, None),
+             message="must be > 0 (gamma1 > gamma2)"),
+        Rule("fixed_tsmc_k*fixed_tsmc_p", ("fixed_tsmc_k", "fixed_tsmc_p"),
+             lambda v: v["fixed_tsmc_k"] * v["fixed_tsmc_p"], open_interval(0.0, 1.0)),
+        Rule("fixed_tsmc_k*fixed_tsmc_q", ("fixed_tsmc_k", "fixed_tsmc_q"),
+             lambda v: v["fixed_tsmc_k"] * v["fixed_tsmc_q"], open_interval(1.0, None)),
+        Rule("max(b*_hat_init) - b_hat_max", ("b0_hat_init", "b1_hat_init", "b2_hat_init", "b_hat_max"),
+             lambda v: max((*v["b0_hat_init"], *v["b1_hat_init"], *v["b2_hat_init"]), default=0.0) - v["b_hat_max"],
+             Interval(None, 0.0), message="must be <= 0 (initial estimates within the projection bound)"),
+    ],
+)
+
+#: Everything a robot controller reads: the law (PTSMC_SCHEMA) plus ROBOT_GAINS_SCHEMA.
+ROBOT_CONTROL_SCHEMA = PTSMC_SCHEMA + ROBOT_GAINS_SCHEMA
+
+
+def per_joint(name: str, values: Sequence[float] | np.ndarray | float, n: int, *, positive: bool = False) -> np.ndarray:
+    """``values`` as a float array of shape (n,): n values, or one value for
+    every joint. ValueError naming the parameter if the length is wrong or an
+    element is nan or negative (or not > 0 when ``positive``)."""
+    a = np.atleast_1d(np.asarray(values, dtype=float))
+    if a.ndim != 1 or a.size not in (1, n):
+        raise ValueError(f"{name} has {a.size} elements, must have 1 or one per joint ({n})")
+    bad = ~(a > 0.0) if positive else ~(a >= 0.0)
+    if bad.any():
+        raise ValueError(f"{name} = {a.tolist()} must be {'> 0' if positive else '>= 0'} element-wise")
+    return np.repeat(a, n) if a.size == 1 and n != 1 else a.copy()
