@@ -73,6 +73,10 @@ def _disturbance_fn(disturbance: Disturbance | None, nv: int) -> Callable[[float
     if not callable(disturbance):
         raise TypeError(f"disturbance must be callable t -> array of {nv} torques, got {disturbance!r}")
 
+    probe = disturbance(0.0)
+    if isinstance(probe, np.ndarray) and probe.dtype == float and probe.shape == (nv,):
+        return disturbance  # already the right type: no per-call conversion
+
     def f(t: float) -> np.ndarray:
         d = np.asarray(disturbance(t), dtype=float)
         if d.shape != (nv,):
@@ -132,7 +136,7 @@ def _plant_step(fd, state: PlantState, tau: np.ndarray, dt: float, dist, n_sub: 
         q = q + sixth * (v + 2.0 * (v2 + v3) + v4)
         v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
     new = PlantState(t0 + dt, q, v)
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+    if not (np.isfinite(q).all() and np.isfinite(v).all()):
         raise PlantDiverged(t0, state, "non-finite joint position/velocity after the RK4 step")
     return new
 
@@ -203,7 +207,7 @@ class PlantStepper:
         if self.effort_limit is None:
             return tau, False
         lim = self.effort_limit
-        if np.any(np.abs(tau) > lim):
+        if (np.abs(tau) > lim).any():
             return np.clip(tau, -lim, lim), True
         return tau, False
 
@@ -212,7 +216,7 @@ class PlantStepper:
         tau = np.asarray(tau, dtype=float)
         if tau.shape != (self.nv,):
             raise ValueError(f"tau must have shape ({self.nv},), got {tau.shape}")
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             raise PlantDiverged(self.state.t, self.state, f"non-finite torque command {tau.tolist()}")
         tau, clamped = self.clamp(tau)
         self.n_clamped += clamped
@@ -486,7 +490,7 @@ def simulate_robot(
         t = state.t
         ref = _as_ref(ref_fn(t), nv)
         tau_cmd = np.asarray(controller.update(t, state.q, state.dq, ref), dtype=float)
-        tau, clamped = stepper.clamp(tau_cmd) if np.all(np.isfinite(tau_cmd)) else (tau_cmd, False)
+        tau, clamped = stepper.clamp(tau_cmd) if np.isfinite(tau_cmd).all() else (tau_cmd, False)
         last = getattr(controller, "last", None)
         sat = bool(getattr(last, "saturated", False)) if last is not None else False
         saturated_any += sat
