@@ -45,7 +45,16 @@ def sliding_phase_time(x1: float, params, tol: float = 0.0) -> float:
 
 
 def reaching_phase_time(s0: float, params) -> float:
-    """Time for ds/dt = -η(s) (Δ = k = 0) to bring s from ``s0`` to 0."""
+    """Time for ds/dt = -η(s) (Δ = k = 0) to bring s from ``s0`` to 0.
+
+    Needs ``params.s0 == 0``: with the Remark 12 layer η ~ |s|^(2β2q2-2)/s0
+    near 0, the integral diverges and s reaches 0 only asymptotically.
+    """
+    if params.s0 > 0.0:
+        raise ValueError(
+            f"s0 = {params.s0:g}: with the boundary layer s reaches 0 only asymptotically; "
+            "reaching_phase_time needs s0 = 0"
+        )
     s = abs(s0)
     if s == 0.0:
         return 0.0

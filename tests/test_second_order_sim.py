@@ -69,6 +69,11 @@ def test_phase_time_bounds_are_the_predefined_times():
     assert sliding_phase_time(3.0, prm) < 0.7 and reaching_phase_time(3.0, prm) < 1.3
 
 
+def test_reaching_phase_time_refuses_the_boundary_layer():
+    with pytest.raises(ValueError, match="s0 = 0.02"):
+        reaching_phase_time(0.3, EX1.replace(s0=0.02))
+
+
 def test_sliding_phase_time_against_direct_integration_of_B5():
     prm = EX1
     rate = prm.gamma1 / prm.Tc1
