@@ -6,24 +6,30 @@ STAMP  := $(VENV)/.installed
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: demo test install reproduce clean
+.PHONY: demo test install reproduce bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
 install: $(STAMP)
 
+# the closed loop over ROS 2 (lockstep Example 4): metrics, rosbag2 bag, plots
 demo: $(STAMP)
-	$(VENV)/bin/ptsmc reproduce example1 --out out/example1
+	$(VENV)/bin/ptsmc demo --scenario example4 --out out/demo
 
 test: $(STAMP)
 	$(PY) -m pytest -q -n 2 --dist loadfile
 
+# every example, figure and table of the paper
 reproduce: $(STAMP)
-	$(VENV)/bin/ptsmc reproduce all --out out
+	$(VENV)/bin/ptsmc reproduce all --out out --json out/all.json
+
+# benchmarks: one summary line each, "bench NAME: VALUE UNIT; ratio R vs COMPARISON"
+bench: $(STAMP)
+	$(PY) -m pip install -q -e '.[test,dist]'
+	$(PY) benchmarks/run_all.py
 
 clean:
 	rm -rf out .pytest_cache

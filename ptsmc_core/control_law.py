@@ -57,7 +57,7 @@ class ControlOutput(tuple):
 class _ScalarOps:
     """The few array functions the law needs, for Python floats (fast path)."""
 
-    abs = staticmethod(abs)
+    any = staticmethod(bool)
     sqrt = staticmethod(math.sqrt)
     minimum = staticmethod(min)
 
@@ -67,7 +67,7 @@ class _ScalarOps:
 
     @staticmethod
     def sign(x: float) -> float:
-        return float((x > 0.0) - (x < 0.0))
+        return 1.0 if x > 0.0 else -1.0 if x < 0.0 else 0.0
 
     @staticmethod
     def log(x: float) -> float:
@@ -79,13 +79,54 @@ class _ScalarOps:
 
 
 class _ArrayOps:
-    abs = staticmethod(np.abs)
+    any = staticmethod(np.any)
     sqrt = staticmethod(np.sqrt)
     exp = staticmethod(np.exp)
     minimum = staticmethod(np.minimum)
     sign = staticmethod(np.sign)
     log = staticmethod(np.log)
     clip = staticmethod(np.clip)
+
+
+class LawConstants:
+    """The parameter-only subexpressions of eq. (13)-(15), computed once per
+    PTSMCParams (:func:`law_constants`) and in the formula's own evaluation
+    order, so the law gives bit-identical results to evaluating them inline."""
+
+    __slots__ = ("params", "c1", "alpha1", "beta1", "p1", "q1", "x1_max", "abar_gain", "abar_alpha",
+                 "abar_p", "abar_beta", "abar_q", "log_eta0", "exp_gain", "exp_pow", "eta_pow", "s0",
+                 "smooth_switch")
+
+    def __init__(self, prm) -> None:
+        self.params = prm
+        c1 = self.c1 = prm.c1
+        self.alpha1, self.beta1, self.p1, self.q1 = prm.alpha1, prm.beta1, prm.p1, prm.q1
+        self.x1_max = prm.x1_max
+        # ā = 0.5 c1 (α1 p1 |x1|^(p1-1) + β1 q1 |x1|^(q1-1))
+        self.abar_gain = 0.5 * c1
+        self.abar_alpha, self.abar_p = prm.alpha1 * prm.p1, prm.p1 - 1.0
+        self.abar_beta, self.abar_q = prm.beta1 * prm.q1, prm.q1 - 1.0
+        # log|η| = log(γ2 2^(1-β2q2)) + α2 2^(-p2) |s|^(2p2) + (2β2q2-3) log|s|
+        bq = prm.beta2 * prm.q2
+        self.log_eta0 = math.log(prm.gamma2) + (1.0 - bq) * _LOG2
+        self.exp_gain = prm.alpha2 * 2.0 ** (-prm.p2)
+        self.exp_pow = 2.0 * prm.p2
+        self.eta_pow = 2.0 * bq - 3.0
+        self.s0 = prm.s0
+        self.smooth_switch = prm.s0 > 0.0 and prm.boundary_layer == "both"
+
+
+_CONSTANTS: dict[int, LawConstants] = {}
+
+
+def law_constants(params) -> LawConstants:
+    """The (cached) LawConstants of ``params`` (PTSMCParams are frozen)."""
+    c = _CONSTANTS.get(id(params))
+    if c is None or c.params is not params:  # the cache holds params: its id is not reused meanwhile
+        if len(_CONSTANTS) >= 256:
+            _CONSTANTS.clear()
+        c = _CONSTANTS[id(params)] = LawConstants(params)
+    return c
 
 
 def surface(e1: Any, e2: Any, params) -> tuple[Any, Any]:
@@ -98,53 +139,51 @@ def eta(s: Any, params, *, boundary_layer: bool = True) -> Any:
     """η(s) = γ2 2^(1-β2q2) exp(α2 2^(-p2) |s|^(2p2)) sig(s, 2β2q2-3) (Remark 12
     smoothing with s0 when ``boundary_layer``), in log form, capped at ETA_MAX."""
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-        return _eta(_ArrayOps, np.asarray(s, dtype=float), params, boundary_layer)[0]
+        return _eta(_ArrayOps, np.asarray(s, dtype=float), law_constants(params), boundary_layer)[0]
 
 
-def _log_eta(ops, log_s, abs_s, prm, boundary_layer: bool):
+def _log_eta(ops, log_s, abs_s, c: LawConstants, boundary_layer: bool):
     """log|η| from log|s| (and |s| for the boundary layer)."""
-    bq = prm.beta2 * prm.q2
-    # log|η| = log(γ2 2^(1-β2q2)) + α2 2^(-p2) |s|^(2p2) + (2β2q2-3) log|s|
-    log_eta = (
-        math.log(prm.gamma2) + (1.0 - bq) * _LOG2
-        + prm.alpha2 * 2.0 ** (-prm.p2) * ops.exp(2.0 * prm.p2 * log_s)
-        + (2.0 * bq - 3.0) * log_s
-    )
-    if boundary_layer and prm.s0 > 0.0:  # Remark 12: s|s|^r/(|s| + s0)
-        log_eta = log_eta + log_s - ops.log(abs_s + prm.s0)
+    log_eta = c.log_eta0 + c.exp_gain * ops.exp(c.exp_pow * log_s) + c.eta_pow * log_s
+    if boundary_layer and c.s0 > 0.0:  # Remark 12: s|s|^r/(|s| + s0)
+        log_eta = log_eta + log_s - ops.log(abs_s + c.s0)
     return log_eta
 
 
-def _eta(ops, s, prm, boundary_layer: bool):
+def _eta(ops, s, c: LawConstants, boundary_layer: bool):
     """(η, saturated); ``ops`` is _ScalarOps or _ArrayOps."""
-    abs_s = ops.abs(s)
-    log_eta = _log_eta(ops, ops.log(abs_s), abs_s, prm, boundary_layer)
+    abs_s = abs(s)
+    log_eta = _log_eta(ops, ops.log(abs_s), abs_s, c, boundary_layer)
     saturated = log_eta > LOG_ETA_MAX
     return ops.sign(s) * ops.exp(ops.minimum(log_eta, LOG_ETA_MAX)), saturated
 
 
 def log_abs_eta(log_s: float, params, *, boundary_layer: bool = True) -> float:
     """log|η(s)| as a function of log|s| (uncapped; for quadrature)."""
-    return _log_eta(_ScalarOps, log_s, math.exp(log_s), params, boundary_layer)
+    return _log_eta(_ScalarOps, log_s, math.exp(log_s), law_constants(params), boundary_layer)
 
 
-def _law(ops, x1, x2, kk, prm):
-    """Eq. (13)-(15) for either backend; returns (u, s, s_a, saturated)."""
-    clamp = (ops.abs(x1) > prm.x1_max) | (ops.abs(x2) > X2_MAX)
-    x1 = ops.clip(x1, -prm.x1_max, prm.x1_max)
-    x2 = ops.clip(x2, -X2_MAX, X2_MAX)
-    a1 = ops.abs(x1)
-    c1 = prm.c1
-    s_a = x2 * ops.abs(x2) + c1 * ops.sign(x1) * (prm.alpha1 * a1**prm.p1 + prm.beta1 * a1**prm.q1)  # (13)
-    root = ops.sqrt(ops.abs(s_a))
+def _law(ops, x1, x2, kk, c: LawConstants):
+    """Eq. (13)-(15) for either backend (``ops``: _ScalarOps for Python
+    floats, _ArrayOps for arrays; ``c``: the params' LawConstants); returns
+    (u, s, s_a, saturated)."""
+    x1_max = c.x1_max
+    clamp = (abs(x1) > x1_max) | (abs(x2) > X2_MAX)
+    if ops.any(clamp):
+        x1 = ops.clip(x1, -x1_max, x1_max)
+        x2 = ops.clip(x2, -X2_MAX, X2_MAX)
+    a1 = abs(x1)
+    a2 = abs(x2)
+    s_a = x2 * a2 + c.c1 * ops.sign(x1) * (c.alpha1 * a1**c.p1 + c.beta1 * a1**c.q1)  # (13)
+    root = ops.sqrt(abs(s_a))
     s = x2 + ops.sign(s_a) * root  # (14)
-    eta_s, eta_sat = _eta(ops, s, prm, True)
-    abar = 0.5 * c1 * (prm.alpha1 * prm.p1 * a1 ** (prm.p1 - 1.0) + prm.beta1 * prm.q1 * a1 ** (prm.q1 - 1.0))  # a = abar x2
-    if prm.s0 > 0.0 and prm.boundary_layer == "both":
-        switch = kk * s / (ops.abs(s) + prm.s0)
+    eta_s, eta_sat = _eta(ops, s, c, True)
+    abar = c.abar_gain * (c.abar_alpha * a1**c.abar_p + c.abar_beta * a1**c.abar_q)  # a = abar x2
+    if c.smooth_switch:
+        switch = kk * s / (abs(s) + c.s0)
     else:
         switch = kk * ops.sign(s)
-    d = root + ops.abs(x2)
+    d = root + a2
     d = d + (d < D_MIN)  # at the origin root = x2 = 0, so u = -k sgn(0) = 0 (Remark 5)
     # (15) as -η sqrt|s_a|/D - ā x2/D - k sgn s; both ratios lie in [-1, 1]
     u = -(eta_s * (root / d) + abar * (x2 / d)) - switch
@@ -160,13 +199,14 @@ def control_law(e1: Any, e2: Any, params, k: Any = 0.0) -> ControlOutput:
     Finite for every finite input; see the module docstring for the caps.
     Python-float inputs take a scalar fast path and return floats.
     """
+    c = law_constants(params)
     if type(e1) is float and type(e2) is float and type(k) is float:
-        return ControlOutput(*_law(_ScalarOps, e1, e2, k, params))
+        return ControlOutput(*_law(_ScalarOps, e1, e2, k, c))
     x1 = np.asarray(e1, dtype=float)
     x2 = np.asarray(e2, dtype=float)
     kk = np.asarray(k, dtype=float)
     if x1.ndim == 0 and x2.ndim == 0 and kk.ndim == 0:
-        return ControlOutput(*_law(_ScalarOps, float(x1), float(x2), float(kk), params))
+        return ControlOutput(*_law(_ScalarOps, float(x1), float(x2), float(kk), c))
     x1, x2, kk = np.broadcast_arrays(x1, x2, kk)
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-        return ControlOutput(*_law(_ArrayOps, x1, x2, kk, params))
+        return ControlOutput(*_law(_ArrayOps, x1, x2, kk, c))

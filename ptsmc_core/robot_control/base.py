@@ -77,6 +77,7 @@ class NominalModelController:
     def __init__(self, nominal: RobotModel, effort_limit: ArrayLike | None = None) -> None:
         self.nominal = nominal
         self.n = nominal.nv
+        self._rnea = nominal.inverse_dynamics_fn()
         self._last: ControllerOutput | None = None
         self.set_effort_limit(effort_limit)
 
@@ -93,19 +94,23 @@ class NominalModelController:
         limit = self.nominal.effort_limit if effort_limit is None else effort_limit
         self._effort_limit = per_joint("effort_limit", limit, self.n, positive=True)
         self._clamp = bool(np.isfinite(self._effort_limit).any())
+        self._limit_list = self._effort_limit.tolist()
 
     def _torque(self, q: np.ndarray, dq: np.ndarray, acc: np.ndarray) -> np.ndarray:
-        return self.nominal.inverse_dynamics(q, dq, acc)
+        """RNEA on the nominal model; q, dq, acc: float arrays of shape (n,)."""
+        return self._rnea(q, dq, acc)
 
     def _finish(
         self, tau: np.ndarray, e: np.ndarray, de: np.ndarray, signals: dict[str, np.ndarray], saturated: bool
     ) -> np.ndarray:
         """Clamp ``tau`` to ±effort_limit, record ``last`` and return tau."""
         clamped = False
-        if self._clamp:
-            lim = self._effort_limit
-            if (np.abs(tau) > lim).any():
-                tau = np.clip(tau, -lim, lim)
-                clamped = True
+        if self._clamp:  # (checked on floats: cheaper than array ops for a few joints)
+            for x, limit in zip(tau.tolist(), self._limit_list):
+                if abs(x) > limit:
+                    lim = self._effort_limit
+                    tau = np.clip(tau, -lim, lim)
+                    clamped = True
+                    break
         self._last = ControllerOutput(tau, e, de, signals, bool(saturated) or clamped, clamped)
         return tau

@@ -15,25 +15,28 @@ import math
 
 import numpy as np
 
-from ..control_law import control_law
+from ..control_law import _law, _ScalarOps, control_law, law_constants
 from ..params import PTSMCParams
 from ..robots import RobotModel
 from .base import ArrayLike, NominalModelController, RefSample
 from .schema import per_joint
 
-#: Up to this many joints the law is evaluated joint by joint on its scalar fast
-#: path (about 6x faster than the array path at 2 joints, break-even near 10).
+#: Up to this many joints the update runs joint by joint on Python floats (the
+#: law's scalar fast path, no temporary arrays); beyond, on numpy arrays.
 _SCALAR_MAX_JOINTS = 8
 
 
 def _joint_law(e1: np.ndarray, e2: np.ndarray, params: PTSMCParams, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
-    """:func:`control_law` per joint: (u, s, s_a, any cap active)."""
-    if e1.size > _SCALAR_MAX_JOINTS:
-        out = control_law(e1, e2, params, k)
-        return out[0], out[1], out[2], bool(out.saturated.any())
-    rows = [control_law(a, b, params, c) for a, b, c in zip(e1.tolist(), e2.tolist(), k.tolist())]
-    u, s, s_a = np.array(rows).T
-    return u, s, s_a, any(r.saturated for r in rows)
+    """:func:`control_law` on arrays (the path for many joints): (u, s, s_a, any cap active)."""
+    out = control_law(e1, e2, params, k)
+    return out[0], out[1], out[2], bool(out.saturated.any())
+
+
+def _floats(x, n: int) -> list[float]:
+    """``x`` (an (n,) array, or anything that broadcasts to n values) as n Python floats."""
+    if type(x) is np.ndarray and x.shape == (n,):
+        return x.tolist()
+    return np.broadcast_to(np.asarray(x, dtype=float), (n,)).tolist()
 
 
 class PTSMCController(NominalModelController):
@@ -77,11 +80,30 @@ class PTSMCController(NominalModelController):
     def update(self, t: float, q: np.ndarray, dq: np.ndarray, ref: RefSample) -> np.ndarray:
         q = np.asarray(q, dtype=float)
         dq = np.asarray(dq, dtype=float)
-        e1 = q - ref.q
-        e2 = dq - ref.dq
-        k = self.b0 + self.b1 * np.abs(q) + self.b2 * (dq * dq)  # (24)
-        u, s, s_a, saturated = _joint_law(e1, e2, self.params, k)  # (25)-(26)
-        tau = self._torque(q, dq, u + ref.ddq)  # (26)
+        n = self.n
+        if n > _SCALAR_MAX_JOINTS:
+            e1 = q - ref.q
+            e2 = dq - ref.dq
+            k = self.b0 + self.b1 * np.abs(q) + self.b2 * (dq * dq)  # (24)
+            u, s, s_a, saturated = _joint_law(e1, e2, self.params, k)  # (25)-(26)
+            acc = u + ref.ddq
+        else:  # the same arithmetic joint by joint on floats
+            c = law_constants(self.params)
+            rows = []
+            saturated = False
+            for qi, dqi, qd, dqd, ddqd, b0, b1, b2 in zip(
+                q.tolist(), dq.tolist(), _floats(ref.q, n), _floats(ref.dq, n), _floats(ref.ddq, n),
+                _floats(self.b0, n), _floats(self.b1, n), _floats(self.b2, n),
+            ):
+                e1i = qi - qd
+                e2i = dqi - dqd
+                ki = b0 + b1 * abs(qi) + b2 * (dqi * dqi)  # (24)
+                ui, si, s_ai, sat = _law(_ScalarOps, e1i, e2i, ki, c)  # (25)-(26)
+                saturated |= sat
+                rows.append((e1i, e2i, ki, ui, si, s_ai, ui + ddqd))
+            cols = np.array(rows).T  # one allocation for all per-joint outputs
+            e1, e2, k, u, s, s_a, acc = cols[0], cols[1], cols[2], cols[3], cols[4], cols[5], cols[6]
+        tau = self._torque(q, dq, acc)  # (26)
         return self._finish(tau, e1, e2, {"s": s, "s_a": s_a, "k": k, "u": u}, saturated)
 
 
@@ -168,11 +190,17 @@ class AdaptivePTSMCController(NominalModelController):
 
     def reset(self) -> None:
         """Estimates back to b*_hat_init; forget the time of the last update."""
-        self._b_hat = self._init.copy()
-        self._b_hat.flags.writeable = False
+        self._set_b_hat(self._init.copy())
         self._rate = np.zeros_like(self._init)
         self._t_prev: float | None = None
         self._last = None
+
+    def _set_b_hat(self, b_hat: np.ndarray, as_list: list[float] | None = None) -> None:
+        """Install new (3, n) estimates: a new read-only array each time, so
+        earlier ``last.signals`` stay valid; also kept as floats (scalar path)."""
+        b_hat.flags.writeable = False
+        self._b_hat = b_hat
+        self._b_list = b_hat.ravel().tolist() if as_list is None else as_list
 
     @property
     def b0_hat(self) -> np.ndarray:
@@ -191,27 +219,64 @@ class AdaptivePTSMCController(NominalModelController):
         self._t_prev = t
         if dt == 0.0:
             return
-        b_hat = self._b_hat + dt * self._rate  # forward Euler of (28)
+        rate = self._rate
+        if type(rate) is list and self.leakage == 0.0 and self.b_hat_max == math.inf:
+            # the default laws on floats (scalar path); same arithmetic as below
+            b = [b + dt * r for b, r in zip(self._b_list, rate)]  # forward Euler of (28)
+            b_hat = np.array(b)
+            b_hat.shape = self._init.shape
+            self._set_b_hat(b_hat, b)
+            return
+        b_hat = self._b_hat + dt * np.reshape(rate, self._init.shape)  # forward Euler of (28)
         if self.leakage > 0.0:
             b_hat -= (1.0 - math.exp(-self.leakage * dt)) * (self._b_hat - self._init)
         if self.b_hat_max < math.inf:
             np.clip(b_hat, 0.0, self.b_hat_max, out=b_hat)
-        b_hat.flags.writeable = False
-        self._b_hat = b_hat  # a new array: earlier ``last.signals`` stay valid
+        self._set_b_hat(b_hat)
 
     def update(self, t: float, q: np.ndarray, dq: np.ndarray, ref: RefSample) -> np.ndarray:
         self._integrate(float(t))
         q = np.asarray(q, dtype=float)
         dq = np.asarray(dq, dtype=float)
-        e1 = q - ref.q
-        e2 = dq - ref.dq
-        abs_q = np.abs(q)
-        dq2 = dq * dq
-        b0h, b1h, b2h = self._b_hat
-        k = b0h + b1h * abs_q + b2h * dq2  # (27)
-        u, s, s_a, saturated = _joint_law(e1, e2, self.params, k)
-        w = np.abs(s) * (1.0 + np.abs(e2) / np.maximum(np.sqrt(np.abs(s_a)), self.sqrt_sa_min))  # (28), guarded
-        self._rate = np.stack((self.lambda0 * w, self.lambda1 * w * abs_q, self.lambda2 * w * dq2))
-        tau = self._torque(q, dq, u + ref.ddq)  # (27)
+        n = self.n
+        b_hat = self._b_hat
+        b0h, b1h, b2h = b_hat[0], b_hat[1], b_hat[2]
+        lambda0, lambda1, lambda2, sqrt_sa_min = self.lambda0, self.lambda1, self.lambda2, self.sqrt_sa_min
+        if n > _SCALAR_MAX_JOINTS:
+            e1 = q - ref.q
+            e2 = dq - ref.dq
+            abs_q = np.abs(q)
+            dq2 = dq * dq
+            k = b0h + b1h * abs_q + b2h * dq2  # (27)
+            u, s, s_a, saturated = _joint_law(e1, e2, self.params, k)
+            w = np.abs(s) * (1.0 + np.abs(e2) / np.maximum(np.sqrt(np.abs(s_a)), sqrt_sa_min))  # (28), guarded
+            self._rate = np.stack((lambda0 * w, lambda1 * w * abs_q, lambda2 * w * dq2))
+            acc = u + ref.ddq
+        else:  # the same arithmetic joint by joint on floats
+            c = law_constants(self.params)
+            b = self._b_list
+            rows = []
+            r0, r1, r2 = [], [], []
+            saturated = False
+            for qi, dqi, qd, dqd, ddqd, b0, b1, b2 in zip(
+                q.tolist(), dq.tolist(), _floats(ref.q, n), _floats(ref.dq, n), _floats(ref.ddq, n),
+                b[:n], b[n:2 * n], b[2 * n:],
+            ):
+                e1i = qi - qd
+                e2i = dqi - dqd
+                abs_qi = abs(qi)
+                dq2i = dqi * dqi
+                ki = b0 + b1 * abs_qi + b2 * dq2i  # (27)
+                ui, si, s_ai, sat = _law(_ScalarOps, e1i, e2i, ki, c)
+                saturated |= sat
+                wi = abs(si) * (1.0 + abs(e2i) / max(math.sqrt(abs(s_ai)), sqrt_sa_min))  # (28), guarded
+                r0.append(lambda0 * wi)
+                r1.append(lambda1 * wi * abs_qi)
+                r2.append(lambda2 * wi * dq2i)
+                rows.append((e1i, e2i, ki, ui, si, s_ai, ui + ddqd))
+            self._rate = r0 + r1 + r2  # the (3, n) rates, flattened
+            cols = np.array(rows).T  # one allocation for all per-joint outputs
+            e1, e2, k, u, s, s_a, acc = cols[0], cols[1], cols[2], cols[3], cols[4], cols[5], cols[6]
+        tau = self._torque(q, dq, acc)  # (27)
         signals = {"s": s, "s_a": s_a, "k": k, "u": u, "b0_hat": b0h, "b1_hat": b1h, "b2_hat": b2h}
         return self._finish(tau, e1, e2, signals, saturated)

@@ -7,7 +7,8 @@ float arrays of shape (nv,) / (nv, nv), a symmetric M, and limits where ``np.inf
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -69,6 +70,20 @@ def add_point_mass_link(
     point_mass = pin.Inertia(mass, _vec(lever), np.zeros((3, 3)))
     model.appendBodyToJoint(joint_id, point_mass, pin.SE3.Identity())
     model.addBodyFrame(link_name, joint_id, pin.SE3.Identity(), joint_frame)
+
+
+class _BoundPin(partial):
+    """``pin.<name>(model, data, ...)`` bound to a RobotModel's model and data: a C-level call
+    (no Python frame), picklable by re-binding on load."""
+
+    def __reduce__(self):
+        return _bound, (self.robot, self.pin_name)
+
+
+def _bound(robot: "RobotModel", name: str) -> _BoundPin:
+    fn = _BoundPin(getattr(pin, name), robot.model, robot.data)
+    fn.robot, fn.pin_name = robot, name
+    return fn
 
 
 class RobotModel:
@@ -177,9 +192,21 @@ class RobotModel:
         """ddq = M^-1 (tau - C dq - G) by the articulated-body algorithm."""
         return pin.aba(self.model, self.data, _vec(q), _vec(dq), _vec(tau))
 
+    def forward_dynamics_fn(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        """``fd(q, dq, tau)`` = :meth:`forward_dynamics` without the argument conversion, for
+        inner loops that pass float arrays of shape (nv,) (ABA on this model's own data;
+        the result is a new array; picklable)."""
+        return _bound(self, "aba")
+
     def inverse_dynamics(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> np.ndarray:
         """tau = M ddq + C dq + G by recursive Newton-Euler."""
         return pin.rnea(self.model, self.data, _vec(q), _vec(dq), _vec(ddq))
+
+    def inverse_dynamics_fn(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        """``id(q, dq, ddq)`` = :meth:`inverse_dynamics` without the argument conversion, for
+        inner loops that pass float arrays of shape (nv,) (RNEA on this model's own data;
+        the result is a new array)."""
+        return _bound(self, "rnea")
 
     def copy(self) -> RobotModel:
         """An independent RobotModel (copied pin.Model, fresh pin.Data)."""

@@ -104,15 +104,43 @@ def plant_step(
     return _plant_step(plant.forward_dynamics, state, np.asarray(tau, dtype=float), float(dt), dist, int(n_sub))
 
 
-def _plant_step(fd, state: PlantState, tau: np.ndarray, dt: float, dist, n_sub: int) -> PlantState:
-    if n_sub < 1:
-        raise ValueError(f"n_sub must be >= 1, got {n_sub}")
-    h = dt / n_sub
+#: Up to this many joints the RK4 arithmetic runs on Python floats (cheaper than numpy's
+#: per-call overhead on tiny arrays); the formulas below are the same, term for term.
+_FLOAT_MAX_JOINTS = 8
+
+
+def _all_finite(x: np.ndarray) -> bool:
+    """``np.isfinite(x).all()`` for a 1-D array, cheaply: a finite sum has finite terms
+    (a non-finite sum may be an overflow, hence the exact check then)."""
+    return math.isfinite(sum(x.tolist())) or bool(np.isfinite(x).all())
+
+
+class _RecentValues:
+    """``fn(t)`` remembering its last two results by exact time: RK4 evaluates the
+    disturbance at a period's end, which is the next period's start (and the logged
+    sample's time). Values are copied (``fn`` may reuse a buffer); ``fn`` must be a
+    function of t, as disturbances are."""
+
+    __slots__ = ("fn", "t1", "v1", "t2", "v2")
+
+    def __init__(self, fn: Callable[[float], np.ndarray]) -> None:
+        self.fn = fn
+        self.t1 = self.t2 = None
+        self.v1 = self.v2 = None
+
+    def __call__(self, t: float) -> np.ndarray:
+        if t == self.t1:
+            return self.v1
+        if t == self.t2:
+            return self.v2
+        value = np.array(self.fn(t), dtype=float)
+        self.t2, self.v2, self.t1, self.v1 = self.t1, self.v1, t, value
+        return value
+
+
+def _rk4_arrays(fd, t0: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, dist, n_sub: int):
     half = 0.5 * h
     sixth = h / 6.0
-    t0 = state.t
-    q = state.q
-    v = state.dq
     d_end = None
     for j in range(n_sub):
         t = t0 + j * h
@@ -135,10 +163,50 @@ def _plant_step(fd, state: PlantState, tau: np.ndarray, dt: float, dist, n_sub: 
         a4 = fd(q4, v4, u4)
         q = q + sixth * (v + 2.0 * (v2 + v3) + v4)
         v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
-    new = PlantState(t0 + dt, q, v)
-    if not (np.isfinite(q).all() and np.isfinite(v).all()):
-        raise PlantDiverged(t0, state, "non-finite joint position/velocity after the RK4 step")
-    return new
+    return q, v
+
+
+def _rk4_floats(fd, t0: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, dist, n_sub: int):
+    """:func:`_rk4_arrays` element by element on Python floats (bit-identical results)."""
+    half = 0.5 * h
+    sixth = h / 6.0
+    array = np.array
+    qs, vs = q.tolist(), v.tolist()
+    d_end = None
+    for j in range(n_sub):
+        t = t0 + j * h
+        if dist is None:
+            u1 = u2 = u4 = tau
+        else:
+            u1 = tau + (dist(t) if d_end is None else d_end)
+            u2 = tau + dist(t + half)
+            d_end = dist(t + h)
+            u4 = tau + d_end
+        a1 = fd(q, v, u1).tolist()
+        q2 = [x + half * y for x, y in zip(qs, vs)]
+        v2 = [x + half * y for x, y in zip(vs, a1)]
+        a2 = fd(array(q2), array(v2), u2).tolist()
+        q3 = [x + half * y for x, y in zip(qs, v2)]
+        v3 = [x + half * y for x, y in zip(vs, a2)]
+        a3 = fd(array(q3), array(v3), u2).tolist()
+        q4 = [x + h * y for x, y in zip(qs, v3)]
+        v4 = [x + h * y for x, y in zip(vs, a3)]
+        a4 = fd(array(q4), array(v4), u4).tolist()
+        qs = [x + sixth * (b + 2.0 * (c + d) + e) for x, b, c, d, e in zip(qs, vs, v2, v3, v4)]
+        vs = [x + sixth * (b + 2.0 * (c + d) + e) for x, b, c, d, e in zip(vs, a1, a2, a3, a4)]
+        q, v = array(qs), array(vs)
+    return q, v
+
+
+def _plant_step(fd, state: PlantState, tau: np.ndarray, dt: float, dist, n_sub: int) -> PlantState:
+    if n_sub < 1:
+        raise ValueError(f"n_sub must be >= 1, got {n_sub}")
+    q, v = state.q, state.dq
+    rk4 = _rk4_floats if q.shape[0] <= _FLOAT_MAX_JOINTS else _rk4_arrays
+    q, v = rk4(fd, state.t, q, v, tau, dt / n_sub, dist, n_sub)
+    if not (_all_finite(q) and _all_finite(v)):
+        raise PlantDiverged(state.t, state, "non-finite joint position/velocity after the RK4 step")
+    return PlantState(state.t + dt, q, v)
 
 
 def _as_limit(effort_limit, nv: int) -> np.ndarray | None:
@@ -179,10 +247,11 @@ class PlantStepper:
         if self.n_sub < 1:
             raise ValueError(f"n_sub must be >= 1, got {n_sub}")
         self.disturbance = disturbance
-        self._dist = _disturbance_fn(disturbance, self.nv)
+        dist = _disturbance_fn(disturbance, self.nv)
+        self._dist = None if dist is None else _RecentValues(dist)
         self.effort_limit = _as_limit(effort_limit, self.nv)
         self.t0 = float(t0)
-        self._fd = plant.forward_dynamics
+        self._fd = plant.forward_dynamics_fn()
         self.n_clamped = 0
         self.reset(q0, dq0)
 
@@ -216,9 +285,12 @@ class PlantStepper:
         tau = np.asarray(tau, dtype=float)
         if tau.shape != (self.nv,):
             raise ValueError(f"tau must have shape ({self.nv},), got {tau.shape}")
-        if not np.isfinite(tau).all():
+        if not _all_finite(tau):
             raise PlantDiverged(self.state.t, self.state, f"non-finite torque command {tau.tolist()}")
-        tau, clamped = self.clamp(tau)
+        return self._advance(*self.clamp(tau))
+
+    def _advance(self, tau: np.ndarray, clamped: bool) -> PlantState:
+        """:meth:`step` after the checks and the clamp (``tau``: the applied torque)."""
         self.n_clamped += clamped
         new = _plant_step(self._fd, self.state, tau, self.dt, self._dist, self.n_sub)
         self.k += 1
@@ -490,7 +562,8 @@ def simulate_robot(
         t = state.t
         ref = _as_ref(ref_fn(t), nv)
         tau_cmd = np.asarray(controller.update(t, state.q, state.dq, ref), dtype=float)
-        tau, clamped = stepper.clamp(tau_cmd) if np.isfinite(tau_cmd).all() else (tau_cmd, False)
+        valid = tau_cmd.shape == (nv,) and _all_finite(tau_cmd)
+        tau, clamped = stepper.clamp(tau_cmd) if valid else (tau_cmd, False)
         last = getattr(controller, "last", None)
         sat = bool(getattr(last, "saturated", False)) if last is not None else False
         saturated_any += sat
@@ -523,7 +596,10 @@ def simulate_robot(
         if k >= n_steps:
             break
         try:
-            stepper.step(tau_cmd)
+            if valid:
+                stepper._advance(tau, clamped)  # = stepper.step(tau_cmd), checked and clamped above
+            else:
+                stepper.step(tau_cmd)  # raises
         except PlantDiverged as exc:
             if on_diverge == "raise":
                 raise

@@ -1,0 +1,371 @@
+"""``ptsmc_controller``: the paper's robot controllers (and the baselines) as a ROS 2 node.
+
+On every new ``/joint_states`` message (mapped by joint name; extra joints ignored, a message
+missing a controlled joint or its velocity is rejected) the controller computes the torque for
+the message's stamp and publishes ``/effort_controller/commands`` (Float64MultiArray, order =
+``joints``). Stamps drive the time: a repeated stamp is ignored (the simulator re-sends a state
+whose command it did not get), an earlier stamp (simulator reset) resets the controller.
+
+Subscription QoS: reliable, depth 10, not REP 2003's best-effort depth 1. In lockstep every
+state must produce exactly one command: a best-effort drop would stall the loop until the
+simulator re-sends. The simulator publishes one state at a time, so the queue stays short.
+
+Monitoring (sensor_msgs/JointState, stamped with the state's stamp, named by ``joints``):
+``~/reference`` position/velocity/effort = q_d, dq_d, ddq_d; ``~/error`` position/velocity =
+e1 = q - q_d, e2 = dq - dq_d; ``~/sliding_surface`` position/velocity = s, s_a;
+``~/adaptive_gain`` position/velocity/effort = b0_hat, b1_hat, b2_hat (the fixed b0, b1, b2
+for the non-adaptive law); ``~/switching_gain`` position = k (k_hat); ``~/command`` effort = tau
+after the effort clamp. Fields a controller does not have stay empty. ``/diagnostics`` at 1 Hz.
+
+Reference: from parameters (``reference`` = paper_exponential | sine | hold) or from
+``~/joint_trajectory`` (trajectory_msgs/JointTrajectory): every controlled joint named once
+(other names rejected), strictly increasing ``time_from_start``, reordered by name, interpolated
+by :class:`SampledReference` (positions only: clamped cubic spline; with velocities: cubic
+Hermite; with accelerations: quintic), starting at ``header.stamp`` (zero = the latest state's
+time); a first point after the start is joined from the measured state. A trajectory without
+points, a change of a reference parameter or a simulator reset returns to the parameter
+reference.
+
+No new state for ``state_timeout`` (wall time) after the first one: one zero-effort command
+(ros2_controllers' timeout convention) and an ERROR on /diagnostics until states resume.
+Service ``~/reset_adaptation`` (std_srvs/Trigger) resets the adaptive estimates (and any
+integral state of the baselines).
+"""
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import math  # noqa: E402
+import time  # noqa: E402
+from typing import Any, Mapping, Sequence  # noqa: E402
+
+import numpy as np  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from rclpy.clock import Clock, ClockType  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.time import Time  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+
+from ptsmc_core.references import (  # noqa: E402
+    REFERENCE_KINDS, HoldReference, Reference, SampledReference, make_reference)
+from ptsmc_core.robot_control.base import RefSample  # noqa: E402
+from ptsmc_core.robot_control.factory import apply_values, controller_kind, make_controller  # noqa: E402
+from ptsmc_core.robot_control.schema import ROBOT_CONTROL_SCHEMA  # noqa: E402
+from ptsmc_core.schema import NONNEGATIVE, Field, Schema  # noqa: E402
+from ptsmc_ros.parameters import (  # noqa: E402
+    ConfigError, SchemaParameters, build_robot_model, robot_fields, run_node)
+
+NODE_NAME = "ptsmc_controller"
+STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: Monitoring and command topics: reliable with a deep history (recorders lose nothing).
+OUTPUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+MONITORS = ("reference", "error", "sliding_surface", "adaptive_gain", "switching_gain", "command")
+
+_REF = "reference"
+REFERENCE_FIELDS = [
+    Field("reference", "string", "paper_exponential",
+          "reference when no ~/joint_trajectory is active: paper_exponential (Examples 3-5), sine "
+          "(Example 6 by default), hold", choices=REFERENCE_KINDS, group=_REF),
+    Field("exponential_offset", "double_array", (1.25, 1.25),
+          "paper_exponential: q_d,i = offset_i + sum_j coeffs_ij exp(-rates_j t); offset per joint",
+          unit="rad or m", group=_REF),
+    Field("exponential_coeffs", "double_array", (-1.4, 0.35, 1.0, -0.25),
+          "paper_exponential: coefficients c_ij, row-major (joint i, rate j)", unit="rad or m", group=_REF),
+    Field("exponential_rates", "double_array", (1.0, 4.0), "paper_exponential: decay rates", unit="1/s",
+          group=_REF),
+    Field("sine_amplitude", "double_array", (1.4, 1.4, 1.0),
+          "sine: q_d = offset + amplitude sin(omega t + phase); one value per joint or one for all",
+          unit="rad or m", group=_REF),
+    Field("sine_omega", "double_array", (2.0,), "sine: angular frequency per joint or one for all",
+          unit="rad/s", group=_REF),
+    Field("sine_phase", "double_array", (0.0, math.pi / 2, 0.0), "sine: phase per joint or one for all",
+          unit="rad", group=_REF),
+    Field("sine_offset", "double_array", (0.0,), "sine: offset per joint or one for all", unit="rad or m",
+          group=_REF),
+    Field("hold_position", "double_array", (), "hold: q_d per joint; empty = the first measured position",
+          unit="rad or m", group=_REF),
+]
+REFERENCE_PARAMS = tuple(f.name for f in REFERENCE_FIELDS)
+
+CONTROLLER_NODE_SCHEMA = (
+    Schema.of(robot_fields("two_link_nominal", "nominal")) + ROBOT_CONTROL_SCHEMA
+    + Schema.of([
+        *REFERENCE_FIELDS,
+        Field("state_timeout", "double", 0.5,
+              "wall time without a new joint state after which one zero-effort command is sent (0 = off)",
+              NONNEGATIVE, unit="s", group="timing"),
+    ])
+)
+
+
+def parameter_reference(v: Mapping[str, Any], n: int, q_now: np.ndarray | None) -> Reference:
+    """The reference selected by the parameters, for ``n`` joints (ValueError naming parameters)."""
+    kind = v["reference"]
+    if kind == "paper_exponential":
+        offset, rates = v["exponential_offset"], v["exponential_rates"]
+        coeffs = np.asarray(v["exponential_coeffs"], dtype=float)
+        if coeffs.size != len(offset) * len(rates):
+            raise ValueError(f"exponential_coeffs has {coeffs.size} elements, must have len(exponential_offset) "
+                             f"* len(exponential_rates) = {len(offset) * len(rates)}")
+        ref = make_reference(kind, offset=offset, coeffs=coeffs.reshape(len(offset), len(rates)), rates=rates)
+    elif kind == "sine":
+        ref = make_reference(kind, amplitude=v["sine_amplitude"], omega=v["sine_omega"],
+                             phase=v["sine_phase"], offset=v["sine_offset"])
+    else:
+        position = v["hold_position"] or (q_now if q_now is not None else np.zeros(n))
+        ref = make_reference(kind, q=position)
+    size = np.atleast_1d(ref(0.0).q).size
+    if size != n:
+        names = [name for name in REFERENCE_PARAMS if name.startswith(kind.split("_")[-1])]
+        raise ValueError(f"reference = {kind!r} gives {size} joint values, must give one per joint ({n}): "
+                         f"set {', '.join(names)}")
+    return ref
+
+
+def _seconds(duration: Any) -> float:
+    return duration.sec + duration.nanosec * 1e-9
+
+
+class PTSMCControllerNode(Node):
+    """Parameters → core controller and reference; joint states → ``controller.update``."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.params = SchemaParameters(self, CONTROLLER_NODE_SCHEMA, check=self._check)
+        v = self.params.values
+        self.nominal = build_robot_model(v)
+        self.joints = list(self.nominal.joint_names)
+        self.n = self.nominal.nv
+        reason = self._check(v)
+        if reason:
+            raise ConfigError(reason)
+        self.controller = make_controller(v["controller"], self.nominal, v)
+        self._applied = self.params.version
+        self._ref_values = {k: v[k] for k in REFERENCE_PARAMS}
+        self._param_ref: Reference | None = None  # built at the first state (hold needs q)
+        self._trajectory: Reference | None = None
+        self._index: dict[tuple[str, ...], list[int] | None] = {}
+        self._t_last: float | None = None
+        self._q_last: np.ndarray | None = None
+        self._dq_last = np.zeros(self.n)
+        self._rx_last = 0.0
+        self._stale = False
+        self._stats = {"updates": 0, "rejected": 0, "saturated": 0, "clamped": 0, "nonfinite": 0}
+        self._rate_mark = (time.monotonic(), 0)
+        self._rate = 0.0
+
+        self._cmd_pub = self.create_publisher(Float64MultiArray, "/effort_controller/commands", OUTPUT_QOS)
+        self._monitors = {name: self.create_publisher(JointState, f"~/{name}", OUTPUT_QOS) for name in MONITORS}
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
+        self.create_subscription(JointTrajectory, "~/joint_trajectory", self._on_trajectory, STATE_QOS)
+        self.create_service(Trigger, "~/reset_adaptation", self._on_reset_adaptation)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self.create_timer(0.05, self._check_stale, clock=steady)
+        self.get_logger().info(
+            f"{self.controller.label} on {self.nominal.label}: joints {self.joints}, reference {v['reference']}")
+
+    # -- parameters ---------------------------------------------------------------------------
+    def _check(self, v: Mapping[str, Any]) -> str | None:
+        """Can the controller and the reference be built from this candidate set?"""
+        try:
+            make_controller(v["controller"], self.nominal, v)
+            parameter_reference(v, self.n, None)
+        except ValueError as exc:
+            return str(exc)
+        return None
+
+    def _refresh(self, q: np.ndarray) -> None:
+        """Apply the parameter snapshot if it changed (at the start of an update)."""
+        if self.params.version == self._applied:
+            if self._param_ref is None:
+                self._param_ref = parameter_reference(self.params.values, self.n, q)
+            return
+        self._applied = self.params.version
+        v = self.params.values
+        if controller_kind(self.controller.name) != v["controller"]:
+            self.controller = make_controller(v["controller"], self.nominal, v)
+            self.get_logger().info(f"switched to {self.controller.label}")
+        else:
+            apply_values(self.controller, v)
+        ref_values = {k: v[k] for k in REFERENCE_PARAMS}
+        if ref_values != self._ref_values or self._param_ref is None:
+            self._ref_values = ref_values
+            self._param_ref = parameter_reference(v, self.n, q)
+            self._trajectory = None
+
+    # -- the update ---------------------------------------------------------------------------
+    def _indices(self, names: Sequence[str]) -> list[int] | None:
+        key = tuple(names)
+        if key not in self._index:
+            where = {name: i for i, name in enumerate(key)}
+            self._index[key] = [where[j] for j in self.joints] if all(j in where for j in self.joints) else None
+        return self._index[key]
+
+    def _reject(self, why: str) -> None:
+        self._stats["rejected"] += 1
+        self.get_logger().warn(f"rejected a joint state: {why}", throttle_duration_sec=1.0)
+
+    def _on_state(self, msg: JointState) -> None:
+        idx = self._indices(msg.name)
+        if idx is None:
+            return self._reject(f"names {list(msg.name)} lack some of {self.joints}")
+        if len(msg.position) != len(msg.name) or len(msg.velocity) != len(msg.name):
+            return self._reject("position and velocity must have one value per name")
+        t = Time.from_msg(msg.header.stamp).nanoseconds * 1e-9
+        if t == self._t_last:
+            return
+        q = np.array([msg.position[i] for i in idx])
+        dq = np.array([msg.velocity[i] for i in idx])
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+            return self._reject("non-finite position or velocity")
+        if self._t_last is not None and t < self._t_last:
+            self.controller.reset()
+            self._trajectory = None
+            self._param_ref = None
+            self.get_logger().info(f"time went back ({self._t_last:g} -> {t:g} s): controller reset")
+        self._t_last, self._q_last, self._dq_last = t, q, dq
+        self._rx_last = time.monotonic()
+        self._stale = False
+        self._refresh(q)
+        ref = (self._trajectory or self._param_ref)(t)
+        tau = np.asarray(self.controller.update(t, q, dq, ref), dtype=float)
+        if not np.all(np.isfinite(tau)):
+            self._stats["nonfinite"] += 1
+            self.get_logger().error(f"non-finite torque at t = {t:g} s: sending zero effort", throttle_duration_sec=1.0)
+            tau = np.zeros(self.n)
+        self._cmd_pub.publish(Float64MultiArray(data=tau.tolist()))
+        self._publish_monitors(msg.header.stamp, ref, tau)
+
+    def _publish_monitors(self, stamp: Any, ref: RefSample, tau: np.ndarray) -> None:
+        out = self.controller.last
+        sig = out.signals if out is not None else {}
+        self._stats["updates"] += 1
+        self._stats["saturated"] += bool(out is not None and out.saturated)
+        self._stats["clamped"] += bool(out is not None and out.effort_clamped)
+        if "b0_hat" in sig:
+            gains = (sig["b0_hat"], sig["b1_hat"], sig["b2_hat"])
+        elif controller_kind(self.controller.name) == "ptsmc":
+            gains = (self.controller.b0, self.controller.b1, self.controller.b2)
+        else:
+            gains = ((), (), ())
+        fields = {
+            "reference": (ref.q, ref.dq, ref.ddq),
+            "error": (out.e, out.de, ()) if out is not None else ((), (), ()),
+            "sliding_surface": (sig.get("s", ()), sig.get("s_a", ()), ()),
+            "adaptive_gain": gains,
+            "switching_gain": (sig.get("k", ()), (), ()),
+            "command": ((), (), tau),
+        }
+        for name, (position, velocity, effort) in fields.items():
+            msg = JointState(name=self.joints, position=np.asarray(position, float).tolist(),
+                             velocity=np.asarray(velocity, float).tolist(), effort=np.asarray(effort, float).tolist())
+            msg.header.stamp = stamp
+            self._monitors[name].publish(msg)
+
+    # -- reference from a trajectory ----------------------------------------------------------
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
+        if not msg.points:
+            self._trajectory = None
+            self.get_logger().info("empty trajectory: back to the parameter reference")
+            return
+        try:
+            self._trajectory = self._sampled(msg)
+        except ValueError as exc:
+            self.get_logger().warn(f"rejected ~/joint_trajectory: {exc}")
+            return
+        self.get_logger().info(f"following a trajectory of {len(msg.points)} points")
+
+    def _sampled(self, msg: JointTrajectory) -> Reference:
+        names = list(msg.joint_names)
+        unknown = [name for name in names if name not in self.joints]
+        if unknown or len(set(names)) != len(names) or set(names) != set(self.joints):
+            raise ValueError(f"joint_names {names} must name each of {self.joints} once")
+        order = [names.index(j) for j in self.joints]
+        times = np.array([_seconds(p.time_from_start) for p in msg.points])
+        if np.any(np.diff(times) <= 0.0) or times[0] < 0.0:
+            raise ValueError(f"time_from_start {times.tolist()} must be >= 0 and strictly increasing")
+
+        def column(field: str) -> np.ndarray | None:
+            rows = [getattr(p, field) for p in msg.points]
+            if not all(len(r) == len(names) for r in rows):
+                if field == "positions" or any(len(r) for r in rows):
+                    raise ValueError(f"every point needs {len(names)} {field} (or none, except positions)")
+                return None
+            a = np.asarray(rows, dtype=float)[:, order]
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"{field} must be finite")
+            return a
+
+        q, dq, ddq = column("positions"), column("velocities"), column("accelerations")
+        if dq is None:
+            ddq = None
+        stamp = Time.from_msg(msg.header.stamp).nanoseconds * 1e-9
+        start = stamp if stamp > 0.0 else (self._t_last or 0.0)
+        t = start + times
+        if times[0] > 0.0:  # join from the measured state
+            q_now = self._q_last if self._q_last is not None else q[0]
+            t = np.concatenate(([start], t))
+            q = np.vstack((q_now, q))
+            dq = None if dq is None else np.vstack((self._dq_last, dq))
+            ddq = None if ddq is None else np.vstack((np.zeros(self.n), ddq))
+        if t.size == 1:
+            return HoldReference(q[0])
+        return SampledReference(t, q, dq, ddq)
+
+    # -- services, health ---------------------------------------------------------------------
+    def _on_reset_adaptation(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.controller.reset()
+        adaptive = controller_kind(self.controller.name) == "adaptive"
+        response.success = True
+        response.message = ("adaptive estimates reset to b*_hat_init" if adaptive
+                            else f"{self.controller.name} has no adaptation: its states were reset")
+        return response
+
+    def _check_stale(self) -> None:
+        timeout = self.params["state_timeout"]
+        if self._t_last is None or self._stale or timeout <= 0.0:
+            return
+        if time.monotonic() - self._rx_last > timeout:
+            self._stale = True
+            self._cmd_pub.publish(Float64MultiArray(data=[0.0] * self.n))
+            self.get_logger().warn(f"no joint state for {timeout:g} s: sent zero effort")
+
+    def _publish_diagnostics(self) -> None:
+        now = time.monotonic()
+        mark_t, mark_n = self._rate_mark
+        self._rate = (self._stats["updates"] - mark_n) / max(now - mark_t, 1e-9)
+        self._rate_mark = (now, self._stats["updates"])
+        status = DiagnosticStatus(name=f"{self.get_name()}: control loop", hardware_id=self.nominal.name)
+        if self._t_last is None:
+            status.level, status.message = DiagnosticStatus.WARN, "no joint state received yet"
+        elif self._stale:
+            age = now - self._rx_last
+            status.level, status.message = DiagnosticStatus.ERROR, f"joint state stale ({age:.1f} s): zero effort sent"
+        elif self.controller.last is not None and self.controller.last.saturated:
+            status.level, status.message = DiagnosticStatus.WARN, "saturation active (effort clamp or numerical cap)"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "running"
+        values = {"controller": self.controller.label, "reference": "trajectory" if self._trajectory else
+                  self.params["reference"], "last stamp [s]": f"{self._t_last}", "update rate [1/s wall]":
+                  f"{self._rate:.1f}", **{k: str(v) for k, v in self._stats.items()}}
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(array)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ptsmc_controller``."""
+    run_node(NODE_NAME, PTSMCControllerNode, args)
+
+
+if __name__ == "__main__":
+    main()

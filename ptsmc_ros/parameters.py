@@ -1,0 +1,354 @@
+"""Glue from a declarative :class:`ptsmc_core.schema.Schema` to rclpy parameters.
+
+:class:`SchemaParameters` declares every field with a ``ParameterDescriptor`` (description with
+unit and rules, closed ranges, read-only, static typing), validates the startup values, and
+guards every later set with the schema: the field's own check, then the cross-field rules on
+the merged candidate set (current values + proposed ones).
+
+Coupled rules and one-at-a-time sets. ``set_parameters`` (``ptsmc param set``) applies each
+parameter separately, so every intermediate state must satisfy every rule; a set that breaks a
+coupled rule (e.g. ``3/2 < beta2*q2 < 2``) is rejected with a reason that names the rule and
+tells the user to change the parameters together with ``set_parameters_atomically`` or to
+change the other parameter first. Single sets work whenever an order keeps every intermediate
+state valid (e.g. (beta2, q2) = (1, 1.6) -> (1.1, 1.6) -> (1.1, 1.7)); a jump such as
+(1, 1.6) -> (1.9, 0.9) is invalid half-way in either order and needs the atomic service, which
+checks the rules once, on the whole candidate set.
+
+After every successful set the typed snapshot (:attr:`SchemaParameters.values`, the schema's
+coerced values) is rebuilt and :attr:`SchemaParameters.version` increments; nodes compare the
+version at the start of their next update and re-apply the snapshot, like
+joint_trajectory_controller's parameter-struct refresh.
+
+Empty arrays: rclpy cannot infer a type from ``[]`` and the params-file parser reads ``[]``
+as "not set", so an array field with an empty default is declared statically typed without a
+value, and an array parameter that is "not set" reads as ``()``.
+"""
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import threading
+from types import MappingProxyType
+from typing import Any, Callable, Mapping, NoReturn, Sequence
+
+import yaml
+from rcl_interfaces.msg import (
+    FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
+import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+
+from ptsmc_core.robots import ROBOT_NAMES, RobotModel, RobotSpec, build_robot
+from ptsmc_core.schema import NONNEGATIVE, Field, Interval, Rule, Schema
+
+ROS_TYPES = {
+    "double": Parameter.Type.DOUBLE,
+    "integer": Parameter.Type.INTEGER,
+    "bool": Parameter.Type.BOOL,
+    "string": Parameter.Type.STRING,
+    "double_array": Parameter.Type.DOUBLE_ARRAY,
+    "string_array": Parameter.Type.STRING_ARRAY,
+}
+
+
+class ConfigError(ValueError):
+    """An invalid startup configuration; the message is one line naming parameter, value, rule."""
+
+
+def rules_of(schema: Schema, name: str) -> list[Rule]:
+    """The cross-field rules that involve ``name``."""
+    return [r for r in schema.rules if name in r.params]
+
+
+def rule_text(rule: Rule) -> str:
+    """``beta2*q2 must lie in (1.5, 2)``."""
+    what = rule.message or (rule.interval.describe() if rule.interval is not None else "")
+    return f"{rule.label} {what}".strip()
+
+
+def descriptor(schema: Schema, f: Field) -> ParameterDescriptor:
+    """The ``ParameterDescriptor`` of one field.
+
+    ROS ranges are closed: a finite interval with an open end gets its closed hull as the range;
+    the open end (and any infinite one) is stated in ``additional_constraints`` and enforced by
+    the on-set callback.
+    """
+    text = f.description + (f" [{f.unit}]" if f.unit else "")
+    rules = rules_of(schema, f.name)
+    if rules:
+        text += "; rule: " + "; ".join(rule_text(r) for r in rules)
+    d = ParameterDescriptor(
+        name=f.name, type=ROS_TYPES[f.kind].value, description=text, read_only=f.read_only,
+        dynamic_typing=False)
+    iv = f.interval
+    exact = False  # the ROS range states the interval exactly
+    if iv is not None and iv.lo is not None and iv.hi is not None and math.isfinite(iv.lo) and math.isfinite(iv.hi):
+        if f.kind == "double":
+            d.floating_point_range = [FloatingPointRange(from_value=float(iv.lo), to_value=float(iv.hi), step=0.0)]
+            exact = not (iv.lo_open or iv.hi_open)
+        elif f.kind == "integer":
+            lo = math.floor(iv.lo) + 1 if iv.lo_open and float(iv.lo).is_integer() else math.ceil(iv.lo)
+            hi = math.ceil(iv.hi) - 1 if iv.hi_open and float(iv.hi).is_integer() else math.floor(iv.hi)
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+            exact = True
+    extra = []
+    if iv is not None and not exact:
+        extra.append(("each element " if f.kind.endswith("_array") else "") + str(iv))
+    if f.choices is not None:
+        extra.append("one of " + ", ".join(map(str, f.choices)))
+    if f.length is not None:
+        extra.append(f"one per {f.length}" if isinstance(f.length, str) else f"{f.length} elements")
+    d.additional_constraints = "; ".join(extra)
+    return d
+
+
+def to_ros(f: Field, value: Any) -> Any:
+    """A schema value as an rclpy parameter value (coerced; tuples become lists)."""
+    value = f.coerce(value)
+    return list(value) if f.kind.endswith("_array") else value
+
+
+def from_ros(f: Field, param: Parameter) -> Any:
+    """An rclpy parameter value as a schema value ("not set" arrays read as ``()``)."""
+    if param.type_ == Parameter.Type.NOT_SET:
+        return () if f.kind.endswith("_array") else None
+    return tuple(param.value) if f.kind.endswith("_array") else param.value
+
+
+def _ros_type_name(value: Any) -> str:
+    try:
+        return Parameter.Type.from_parameter_value(value).name.lower()
+    except TypeError:
+        return type(value).__name__
+
+
+class SchemaParameters:
+    """Declares ``schema`` on ``node``, validates sets, keeps a typed snapshot.
+
+    ``values`` is the validated snapshot (read-only mapping); ``version`` increments after every
+    successful set. ``check(candidate)``, if given, runs on a candidate set that passed the
+    schema and returns a reason to refuse it (node-specific checks: per-joint lengths, whether
+    the core objects can be built); it is not called at startup, where the node builds them.
+    """
+
+    def __init__(
+        self, node: Node, schema: Schema,
+        check: Callable[[Mapping[str, Any]], str | None] | None = None,
+    ) -> None:
+        self._node = node
+        self.schema = schema
+        self._check = check
+        raw = {f.name: self._declare(f) for f in schema}
+        try:
+            values = schema.validate(raw)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+        self._values: Mapping[str, Any] = MappingProxyType(values)
+        self.version = 0
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._commit)
+
+    @property
+    def values(self) -> Mapping[str, Any]:
+        return self._values
+
+    def __getitem__(self, name: str) -> Any:
+        return self._values[name]
+
+    # -- declaration ------------------------------------------------------------------------
+    def _declare(self, f: Field) -> Any:
+        """Declare one field (override from the params file / command line, else the default)."""
+        d = descriptor(self.schema, f)
+        try:
+            if f.kind.endswith("_array") and not len(f.default):
+                param = self._node.declare_parameter(f.name, ROS_TYPES[f.kind], d)
+            else:
+                param = self._node.declare_parameter(f.name, to_ros(f, f.default), d)
+        except (InvalidParameterTypeException, InvalidParameterValueException):
+            raise ConfigError(self._override_error(f)) from None
+        return from_ros(f, param)
+
+    def _override_error(self, f: Field) -> str:
+        """Why an override was refused, in the schema's words (re-read with dynamic typing)."""
+        value = self._node.declare_parameter(f.name, None, ParameterDescriptor(dynamic_typing=True)).value
+        err = self.schema.field_error(f.name, value)
+        if err is None:
+            hint = f" (write {float(value)!r})" if f.kind == "double" and isinstance(value, int) else ""
+            err = f"{f.name} = {value!r} is of type {_ros_type_name(value)}, must be of type {f.kind}{hint}"
+        return err
+
+    # -- run-time sets ----------------------------------------------------------------------
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
+        proposed: dict[str, Any] = {}
+        for p in params:
+            f = self.schema.fields.get(p.name)
+            if f is None:
+                continue  # not ours (use_sim_time, ...): rclpy's own checks apply
+            value = from_ros(f, p)
+            err = self.schema.field_error(p.name, value)
+            if err is not None:
+                return SetParametersResult(successful=False, reason=err)
+            proposed[p.name] = f.coerce(value)
+        if not proposed:
+            return SetParametersResult(successful=True)
+        merged = {**self._values, **proposed}
+        errors = self.schema.cross_errors(merged)
+        if errors:
+            return SetParametersResult(successful=False, reason=errors[0] + self._hint(merged, proposed))
+        reason = self._check(merged) if self._check is not None else None
+        return SetParametersResult(successful=reason is None, reason=reason or "")
+
+    def _hint(self, merged: Mapping[str, Any], proposed: Mapping[str, Any]) -> str:
+        """Advice for a coupled rule broken by a set that leaves its other parameters alone."""
+        for r in self.schema.rules:
+            others = [n for n in r.params if n not in proposed]
+            if set(r.params) & set(proposed) and others and r.check(merged) is not None:
+                return (f" (coupled with {', '.join(others)}: set {', '.join(r.params)} together with "
+                        f"set_parameters_atomically, or change {', '.join(others)} first)")
+        return ""
+
+    def _commit(self, params: list[Parameter]) -> None:
+        changed = {p.name: self.schema.fields[p.name].coerce(from_ros(self.schema.fields[p.name], p))
+                   for p in params if p.name in self.schema.fields}
+        if not changed:
+            return
+        self._values = MappingProxyType({**self._values, **changed})
+        self.version += 1
+
+
+def exit_on_config_error(node_name: str, error: Exception) -> NoReturn:
+    """Print ``<node>: invalid configuration: <reason>`` on stderr and exit with status 2."""
+    print(f"{node_name}: invalid configuration: {str(error).splitlines()[0]}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def run_node(node_name: str, make_node: Callable[[], Node], args: list[str] | None = None) -> None:
+    """Entry-point body: init, build the node (one line and status 2 on a bad configuration), spin
+    until SIGINT/SIGTERM, shut down in order (status 0).
+
+    rclpy's own signal handler shuts the context down from inside the handler, which under load
+    can race with a message being taken (segfaults or pybind11 errors at exit); here the signal
+    only sets a flag that the spin loop checks between callbacks.
+    """
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except rclpy_implementation.RCLError as exc:  # e.g. a malformed -p override
+        exit_on_config_error(node_name, exc)
+    try:
+        node = make_node()
+    except ConfigError as exc:
+        rclpy.try_shutdown()
+        exit_on_config_error(node_name, exc)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except ExternalShutdownException:
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+# -- params files ---------------------------------------------------------------------------
+def params_section(schema: Schema, values: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """``{name: value}`` for every field (``values`` over the defaults), validated, ROS-typed."""
+    checked = schema.validate(dict(values or {}))
+    return {f.name: to_ros(f, checked[f.name]) for f in schema}
+
+
+def _yaml_value(value: Any) -> str:
+    return yaml.safe_dump(value, default_flow_style=True, width=10_000).strip().removesuffix("\n...").strip()
+
+
+def render_params_yaml(
+    sections: Sequence[tuple[str, Schema, Mapping[str, Any]]], header: str = "",
+) -> str:
+    """A ROS 2 params file: one ``<node>: ros__parameters:`` section per (node, schema, values).
+
+    Each parameter is preceded by a comment with its description, unit and constraints; empty
+    arrays are written as comments only (the params-file parser reads ``[]`` as "not set").
+    """
+    lines = [f"# {line}".rstrip() for line in header.splitlines()]
+    for node_name, schema, values in sections:
+        section = params_section(schema, values)
+        lines += [f"{node_name}:", "  ros__parameters:"]
+        for f in schema:
+            constraints = f.constraint_text()
+            unit = f" [{f.unit}]" if f.unit else ""
+            lines.append(f"    # {f.description}{unit}" + (f"; {constraints}" if constraints else ""))
+            value = section[f.name]
+            if isinstance(value, list) and not value:
+                lines.append(f"    # {f.name}: []  (not set: the default)")
+            else:
+                lines.append(f"    {f.name}: {_yaml_value(value)}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+# -- robot-model parameters (the sim's true model, the controller's nominal model) ----------
+def robot_fields(default_robot: str, what: str) -> list[Field]:
+    """Read-only fields selecting and altering a robot model (``what``: "true" / "nominal")."""
+    group = "robot"
+    return [
+        Field("robot", "string", default_robot,
+              f"{what} model: a built-in name ({', '.join(ROBOT_NAMES)}), an example-robot-data name "
+              "(ur5, panda, ...) or a .urdf path", read_only=True, group=group),
+        Field("robot_description", "string", "",
+              f"URDF XML of the {what} model; when set, used instead of robot", read_only=True, group=group),
+        Field("joints", "string_array", (),
+              "joints, in command order (the model's kinematic order; a subset locks the others at 0); "
+              "empty = all the model's joints", read_only=True, group=group),
+        Field("robot_params", "string_array", (),
+              f"overrides of a built-in robot's parameters as name=value (e.g. m2=0.8) in the {what} model",
+              read_only=True, group=group),
+        Field("robot_mass_scale", "double", 1.0, f"factor on every mass of the {what} model",
+              Interval(0.0, 1e3, lo_open=True), read_only=True, group=group),
+        Field("robot_inertia_scale", "double", 1.0,
+              f"factor on every mass and rotational inertia of the {what} model",
+              Interval(0.0, 1e3, lo_open=True), read_only=True, group=group),
+        Field("robot_armature", "double_array", (),
+              f"rotor inertia per joint of the {what} model; empty = the model's", NONNEGATIVE,
+              unit="kg m^2", read_only=True, group=group),
+    ]
+
+
+def _robot_params(entries: Sequence[str]) -> dict[str, float]:
+    params = {}
+    for entry in entries:
+        key, _, value = (part.strip() for part in entry.partition("="))
+        try:
+            params[key] = float(value) if key else float("")
+        except ValueError:
+            raise ConfigError(f"robot_params entry {entry!r} must be name=number (e.g. m2=0.8)") from None
+    return params
+
+
+def build_robot_model(values: Mapping[str, Any]) -> RobotModel:
+    """The RobotModel described by the :func:`robot_fields` values (ConfigError on failure)."""
+    spec = RobotSpec(
+        values["robot_description"] or values["robot"],
+        params=_robot_params(values["robot_params"]),
+        inertia_scale=values["robot_inertia_scale"],
+        mass_scale=values["robot_mass_scale"],
+        joints=tuple(values["joints"]) or None,
+        armature=tuple(values["robot_armature"]) or None,
+    )
+    source = "robot_description" if values["robot_description"] else f"robot = {values['robot']!r}"
+    try:
+        model = build_robot(spec)
+    except (ValueError, OSError, RuntimeError) as exc:
+        raise ConfigError(f"{source}: {str(exc).splitlines()[0]}") from None
+    if model.nv == 0:
+        raise ConfigError(f"{source}: the model has no movable joints")
+    return model

@@ -1,0 +1,324 @@
+"""``sim_robot``: the true robot model, integrated with the core's plant step, over ROS 2.
+
+Publishes ``/clock``, ``/joint_states`` (stamped with sim time; ``effort`` = the torque applied
+over the step that ended at this state) and ``~/disturbance`` (JointState ``effort`` = the
+external torque at the state's time); applies ``/effort_controller/commands``
+(Float64MultiArray, order = ``joints``).
+
+Modes:
+
+- ``lockstep``: publish state k, wait for the next command message, step with it, publish
+  state k+1. Stepping starts once a controller is matched (a publisher on the command topic and
+  a subscriber on ``/joint_states``). With no command within ``command_timeout`` (wall time) the
+  same state (same stamp) is published again; the controller computes once per stamp, so a
+  repeat only reaches a controller that missed it. Results do not depend on CPU speed.
+- ``realtime``: wall-clock pacing (``real_time_factor``), a fixed number of RK4 sub-steps per
+  control period, the latest command held (zero effort once older than ``command_timeout``).
+
+Run-time disturbances, like Gazebo's ApplyJointEffort: ``~/apply_joint_effort``
+(trajectory_msgs/JointTrajectory): ``joint_names`` + per point ``effort`` (added torque);
+``header.stamp`` = start on the sim clock (zero = now); point i acts until
+``time_from_start`` of point i (from the start; the previous point's time is where it
+begins). A single point with ``time_from_start`` = 0 acts until ``~/reset``; a message without
+points clears every run-time effort. JointState has no duration field, hence this type.
+
+Services: ``~/reset`` (std_srvs/Trigger: back to q0, dq0, t = 0, run-time efforts cleared),
+``~/pause`` (std_srvs/SetBool).
+"""
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import math  # noqa: E402
+import time  # noqa: E402
+from typing import Any, Mapping  # noqa: E402
+
+import numpy as np  # noqa: E402
+from rclpy.clock import Clock, ClockType  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.time import Time  # noqa: E402
+from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+
+from ptsmc_core.disturbances import Step, Window  # noqa: E402
+from ptsmc_core.robot_control.schema import per_joint  # noqa: E402
+from ptsmc_core.sim.robot import PlantDiverged, PlantStepper  # noqa: E402
+from ptsmc_ros.parameters import (  # noqa: E402
+    ConfigError, SchemaParameters, build_robot_model, run_node)
+from sim_robot_node.schema import SIM_SCHEMA, make_sim_disturbance, n_sub  # noqa: E402
+
+NODE_NAME = "sim_robot"
+#: Reliable like every ROS driver (REP 2003); a deep history so that a recorder that falls
+#: behind for a moment (rclpy stalls of ~0.1 s) loses nothing.
+STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+WATCHDOG_PERIOD = 0.01
+MAX_CATCH_UP = 10  # realtime: control periods integrated per timer tick at most
+
+
+class SimRobot(Node):
+    """The plant: state, clamp and time grid from :class:`PlantStepper`, I/O over ROS."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.params = SchemaParameters(self, SIM_SCHEMA, check=self._check)
+        v = self.params.values
+        self.robot = build_robot_model(v)
+        self.n = self.robot.nv
+        self.joint_names = list(self.robot.joint_names)
+        reason = self._check(v)
+        if reason:
+            raise ConfigError(reason)
+        self._runtime: list[Window] = []
+        self._base = make_sim_disturbance(v["disturbance"], self.n)
+        self.stepper = PlantStepper(
+            self.robot, *self._initial_state(v), dt=v["dt_control"], n_sub=n_sub(v),
+            disturbance=self._disturbance)
+        self._apply(v)
+        self._applied = self.params.version
+        self.lockstep = v["mode"] == "lockstep"
+        self.paused = v["start_paused"]
+        self._tau_applied = np.zeros(self.n)
+        self._started = False  # lockstep: the first state went out
+        self._waiting = False  # lockstep: a state is out, its command has not arrived
+        self._pending: np.ndarray | None = None  # lockstep: command received, step not taken yet
+        self._published_at = 0.0
+        self._latest = (np.zeros(self.n), -math.inf)  # realtime: (command, wall receive time)
+        self._finished_logged = False
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+
+        self._clock_pub = self.create_publisher(ClockMsg, "/clock", STATE_QOS)
+        self._state_pub = self.create_publisher(JointState, "/joint_states", STATE_QOS)
+        self._dist_pub = self.create_publisher(JointState, "~/disturbance", STATE_QOS)
+        self._cmd_sub = self.create_subscription(
+            Float64MultiArray, "/effort_controller/commands", self._on_command, COMMAND_QOS)
+        self.create_subscription(JointTrajectory, "~/apply_joint_effort", self._on_apply_effort, COMMAND_QOS)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(SetBool, "~/pause", self._on_pause)
+        if self.lockstep:
+            self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=self._steady)
+        else:
+            self._rebase()
+            self._timer = self.create_timer(v["dt_control"] / v["real_time_factor"], self._tick, clock=self._steady)
+        self.get_logger().info(
+            f"{self.robot.label}: joints {self.joint_names}, {v['mode']}, dt_control = {v['dt_control']:g} s, "
+            f"{n_sub(v)} RK4 steps of {v['dt_plant']:g} s" + (", paused" if self.paused else ""))
+
+    # -- parameters ---------------------------------------------------------------------------
+    def _initial_state(self, v: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+        q0 = np.array(v["q0"] or self.robot.home, dtype=float)
+        dq0 = np.array(v["dq0"] or np.zeros(self.n), dtype=float)
+        return q0, dq0
+
+    def _check(self, v: Mapping[str, Any]) -> str | None:
+        """Node-level checks of a candidate parameter set (lengths, buildable disturbance)."""
+        for name in ("q0", "dq0"):
+            if v[name] and len(v[name]) != self.n:
+                return f"{name} has {len(v[name])} elements, must have one per joint ({self.n}: {self.joint_names})"
+        try:
+            if v["effort_limit"]:
+                per_joint("effort_limit", v["effort_limit"], self.n, positive=True)
+            make_sim_disturbance(v["disturbance"], self.n)
+        except ValueError as exc:
+            return str(exc)
+        return None
+
+    def _apply(self, v: Mapping[str, Any]) -> None:
+        """Take the current parameter snapshot (at the start of a step)."""
+        self._base = make_sim_disturbance(v["disturbance"], self.n)
+        limit = per_joint("effort_limit", v["effort_limit"] or self.robot.effort_limit, self.n, positive=True)
+        self.stepper.effort_limit = None if np.all(np.isinf(limit)) else limit
+
+    def _refresh(self) -> None:
+        if self.params.version != self._applied:
+            self._applied = self.params.version
+            self._apply(self.params.values)
+
+    def _disturbance(self, t: float) -> np.ndarray:
+        total = self._base(t)
+        for window in self._runtime:
+            total = total + window(t)
+        return total
+
+    # -- stepping -----------------------------------------------------------------------------
+    @property
+    def finished(self) -> bool:
+        duration = self.params["duration"]
+        return duration > 0.0 and self.stepper.t >= duration - 0.5 * self.stepper.dt
+
+    def _step(self, tau: np.ndarray) -> bool:
+        """One control period with ``tau``; False (and paused) if the plant diverged."""
+        self._refresh()
+        applied, _ = self.stepper.clamp(tau)
+        try:
+            self.stepper.step(tau)
+        except PlantDiverged as exc:
+            self.paused = True
+            self.get_logger().error(f"{exc}; paused (call ~/reset)")
+            return False
+        self._tau_applied = applied
+        if self.finished and not self._finished_logged:
+            self._finished_logged = True
+            self.get_logger().info(f"duration reached at t = {self.stepper.t:g} s: stepping stopped")
+        return True
+
+    def _publish_state(self) -> None:
+        state = self.stepper.state
+        stamp = Time(nanoseconds=round(state.t * 1e9)).to_msg()
+        msg = JointState(name=self.joint_names, position=state.q.tolist(), velocity=state.dq.tolist(),
+                         effort=self._tau_applied.tolist())
+        msg.header.stamp = stamp
+        self._state_pub.publish(msg)  # first: the controller waits for it
+        self._clock_pub.publish(ClockMsg(clock=stamp))
+        dist = JointState(name=self.joint_names, effort=np.asarray(self._disturbance(state.t), float).tolist())
+        dist.header.stamp = stamp
+        self._dist_pub.publish(dist)
+        self._published_at = time.monotonic()
+
+    # lockstep
+    def _matched(self) -> bool:
+        return self._cmd_sub.get_publisher_count() > 0 and self._state_pub.get_subscription_count() > 0
+
+    def _watchdog(self) -> None:
+        if self.paused:
+            return
+        if not self._started:
+            if self._matched():
+                self._started = self._waiting = True
+                self._publish_state()
+            return
+        self._advance()
+        timeout = self.params["command_timeout"]
+        if self._waiting and timeout > 0.0 and time.monotonic() - self._published_at > timeout:
+            self.get_logger().warn(
+                f"no command for the state at t = {self.stepper.t:g} s within {timeout:g} s: publishing it again",
+                throttle_duration_sec=5.0)
+            self._publish_state()
+
+    def _advance(self) -> None:
+        """Lockstep: step with the pending command and publish the next state."""
+        if self._pending is None or self.paused or self.finished:
+            return
+        tau, self._pending = self._pending, None
+        if self._step(tau):
+            self._waiting = True
+            self._publish_state()
+
+    # realtime
+    def _rebase(self) -> None:
+        self._wall_ref = time.monotonic()
+        self._t_ref = self.stepper.t
+        self._rtf = self.params["real_time_factor"]
+
+    def _held_command(self) -> np.ndarray:
+        tau, received = self._latest
+        timeout = self.params["command_timeout"]
+        return tau if timeout == 0.0 or time.monotonic() - received <= timeout else np.zeros(self.n)
+
+    def _tick(self) -> None:
+        if self.paused or self.finished:
+            return
+        if self.params["real_time_factor"] != self._rtf:
+            self._timer.timer_period_ns = round(self.stepper.dt / self.params["real_time_factor"] * 1e9)
+            self._rebase()
+        target = self._t_ref + (time.monotonic() - self._wall_ref) * self._rtf
+        dt = self.stepper.dt
+        for _ in range(MAX_CATCH_UP):
+            if self.stepper.t + 0.5 * dt > target or self.finished:
+                return
+            if not self._step(self._held_command()):
+                return
+            self._publish_state()
+        if self.stepper.t + 0.5 * dt <= target:
+            self.get_logger().warn(
+                f"cannot keep up with real_time_factor = {self._rtf:g}: skipping ahead", throttle_duration_sec=5.0)
+            self._rebase()
+
+    # -- callbacks ----------------------------------------------------------------------------
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        tau = np.asarray(msg.data, dtype=float)
+        if tau.shape != (self.n,) or not np.all(np.isfinite(tau)):
+            self.get_logger().warn(
+                f"dropped a command with {tau.size} values (need {self.n} finite ones, order {self.joint_names})",
+                throttle_duration_sec=1.0)
+            return
+        if not self.lockstep:
+            self._latest = (tau, time.monotonic())
+        elif self._waiting:
+            self._waiting = False
+            self._pending = tau
+            self._advance()
+
+    def _on_apply_effort(self, msg: JointTrajectory) -> None:
+        if not msg.points:
+            self._runtime.clear()
+            self.get_logger().info("run-time efforts cleared")
+            return
+        unknown = [name for name in msg.joint_names if name not in self.joint_names]
+        ends = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
+        bad = unknown or len(set(msg.joint_names)) != len(msg.joint_names) or any(
+            len(p.effort) != len(msg.joint_names) or not np.all(np.isfinite(p.effort)) for p in msg.points)
+        if not bad and len(ends) > 1:
+            bad = not all(b > a for a, b in zip([0.0, *ends], ends))
+        if bad:
+            self.get_logger().warn(
+                f"rejected ~/apply_joint_effort: joint_names must be distinct names from {self.joint_names}, each "
+                "point one finite effort per name, time_from_start increasing")
+            return
+        stamp = Time.from_msg(msg.header.stamp).nanoseconds * 1e-9
+        start = stamp if stamp > 0.0 else self.stepper.t
+        if len(ends) == 1 and ends[0] == 0.0:
+            ends = [math.inf]
+        begin = start
+        for point, end in zip(msg.points, ends):
+            effort = np.zeros(self.n)
+            for name, value in zip(msg.joint_names, point.effort):
+                effort[self.joint_names.index(name)] = value
+            self._runtime.append(Window(Step(begin, effort), begin, start + end - begin))
+            begin = start + end
+        self.get_logger().info(f"run-time effort on {list(msg.joint_names)} from t = {start:g} s until t = {begin:g} s")
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self._refresh()
+        self.stepper.reset(*self._initial_state(self.params.values))
+        self._runtime.clear()
+        self._tau_applied = np.zeros(self.n)
+        self._pending = None
+        self._finished_logged = False
+        if self.lockstep and self._started and not self.paused:
+            self._waiting = True
+            self._publish_state()
+        elif self.lockstep:
+            self._started = self._waiting = False
+        else:
+            self._rebase()
+            self._publish_state()
+        response.success = True
+        response.message = f"reset to t = 0, q = {self.stepper.state.q.tolist()}"
+        return response
+
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        self.paused = bool(request.data)
+        if not self.paused:
+            if self.lockstep:
+                self._advance()
+            else:
+                self._rebase()
+        response.success = True
+        response.message = f"{'paused' if self.paused else 'running'} at t = {self.stepper.t:g} s"
+        return response
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``sim_robot_node``."""
+    run_node(NODE_NAME, SimRobot, args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,365 @@
+"""`ptsmc_controller` and `sim_robot_node` as real processes over loopback.
+
+Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a private ROS_DOMAIN_ID;
+the test process talks to them through its own rclpy context (a "probe" node).
+"""
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import signal  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from contextlib import contextmanager  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any, Callable, Iterator, NamedTuple  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+import rclpy  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
+from rclpy.time import Time  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from ptsmc_core.robot_control.factory import make_controller  # noqa: E402
+from ptsmc_ros.controller_node import parameter_reference  # noqa: E402
+from ptsmc_ros.demo import PARAMS_DIR, load_params_file, offline_run, trace_from_bag  # noqa: E402
+from ptsmc_ros.parameters import build_robot_model  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+DOMAIN_ID = 101 - os.getpid() % 100  # private: 2..101 (test_cli.py counts up from 1)
+ENV = {
+    **os.environ,
+    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+    "ROS_DOMAIN_ID": str(DOMAIN_ID),
+    "PYTHONPATH": os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])),
+}
+PTSMC = [sys.executable, "-m", "ptsmc_ros.cli.main"]
+CONTROLLER, SIM = "/ptsmc_controller", "/sim_robot"
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+DISCOVERY = 15.0  # generous: a new peer can take ~3 s to appear
+
+
+# -- processes --------------------------------------------------------------------------------
+class Proc(NamedTuple):
+    name: str
+    popen: subprocess.Popen
+    log: Path
+
+
+def start(executable: str, params: str, *overrides: str, log_dir: Path) -> Proc:
+    argv = [str(BIN / executable), "--ros-args", "--params-file", str(PARAMS_DIR / f"{params}.yaml")]
+    argv += [arg for o in overrides for arg in ("-p", o)]
+    log = log_dir / f"{executable}.log"
+    popen = subprocess.Popen(argv, cwd=REPO, env=ENV, stdout=log.open("w"), stderr=subprocess.STDOUT)
+    return Proc(executable, popen, log)
+
+
+def interrupt(procs: list[Proc], timeout: float = 10.0) -> dict[str, int]:
+    """SIGINT, wait, and return the exit statuses (killing what does not stop)."""
+    for p in procs:
+        if p.popen.poll() is None:
+            p.popen.send_signal(signal.SIGINT)
+    codes = {}
+    for p in procs:
+        try:
+            codes[p.name] = p.popen.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            p.popen.kill()
+            codes[p.name] = p.popen.wait()
+    return codes
+
+
+@contextmanager
+def nodes(*specs: tuple[str, str, tuple[str, ...]], log_dir: Path) -> Iterator[list[Proc]]:
+    procs = [start(exe, params, *overrides, log_dir=log_dir) for exe, params, overrides in specs]
+    try:
+        yield procs
+    finally:
+        interrupt(procs)
+
+
+def logs(procs: list[Proc]) -> str:
+    return "\n".join(f"--- {p.name}\n{p.log.read_text()}" for p in procs)
+
+
+# -- the probe --------------------------------------------------------------------------------
+class Probe:
+    """A node in the test process: publish states, collect commands, call parameter services."""
+
+    def __init__(self) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=DOMAIN_ID, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(f"test_probe_{os.getpid()}", context=self.context,
+                                      start_parameter_services=False, enable_rosout=False)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.commands: list[np.ndarray] = []
+        self.states: list[JointState] = []
+        self.state_pub = self.node.create_publisher(JointState, "/joint_states", RELIABLE)
+        self.node.create_subscription(
+            Float64MultiArray, "/effort_controller/commands", lambda m: self.commands.append(np.array(m.data)),
+            RELIABLE)
+
+    def watch_states(self) -> None:
+        self.node.create_subscription(JointState, "/joint_states", self.states.append, RELIABLE)
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.02)
+        return True
+
+    def result(self, future: Any, timeout: float = 10.0) -> Any:
+        assert self.spin_until(future.done, timeout), "service call timed out"
+        return future.result()
+
+    def parameters(self, node: str) -> AsyncParameterClient:
+        client = AsyncParameterClient(self.node, node)
+        assert self.spin_until(client.services_are_ready, DISCOVERY), f"no parameter services on {node}"
+        return client
+
+    def command_for(self, msg: JointState, timeout: float = DISCOVERY) -> np.ndarray:
+        """Publish ``msg`` (again every 0.3 s: the first may precede discovery) until a command arrives."""
+        n = len(self.commands)
+        deadline = time.monotonic() + timeout
+        while len(self.commands) == n:
+            assert time.monotonic() < deadline, "no command received"
+            self.state_pub.publish(msg)
+            self.spin_until(lambda: len(self.commands) > n, 0.3)
+        return self.commands[n]
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def probe() -> Iterator[Probe]:
+    p = Probe()
+    try:
+        yield p
+    finally:
+        p.close()
+
+
+def joint_state(t: float, names: list[str], q: list[float], dq: list[float]) -> JointState:
+    msg = JointState(name=names, position=q, velocity=dq)
+    msg.header.stamp = Time(nanoseconds=round(t * 1e9)).to_msg()
+    return msg
+
+
+def expected_torque(scenario: str, t: float, q: list[float], dq: list[float], **changes: Any) -> np.ndarray:
+    """The core controller of ``params/<scenario>.yaml`` (with ``changes``) on one state."""
+    values = {**load_params_file(PARAMS_DIR / f"{scenario}.yaml")[0], **changes}
+    nominal = build_robot_model(values)
+    controller = make_controller(values["controller"], nominal, values)
+    ref = parameter_reference(values, nominal.nv, np.array(q))
+    return controller.update(t, np.array(q), np.array(dq), ref(t))
+
+
+def set_one(probe: Probe, client: AsyncParameterClient, name: str, value: Any) -> Any:
+    return probe.result(client.set_parameters([Parameter(name, value=value)])).results[0]
+
+
+def get(probe: Probe, client: AsyncParameterClient, *names: str) -> list[Any]:
+    return [v.double_value for v in probe.result(client.get_parameters(list(names))).values]
+
+
+# -- (1) lockstep over ROS == offline -----------------------------------------------------------
+def test_lockstep_example4_matches_offline(tmp_path: Path) -> None:
+    duration = 2.0
+    out = tmp_path / "demo"
+    demo = subprocess.run([*PTSMC, "demo", "--scenario", "example4", "--duration", str(duration), "--out", str(out)],
+                          cwd=REPO, env=ENV, capture_output=True, text=True, timeout=180)
+    assert demo.returncode == 0, demo.stdout + demo.stderr
+    assert "lockstep rate:" in demo.stdout and f"bag:   {out / 'bag'}" in demo.stdout
+    assert "node exit codes: {'ptsmc_controller': 0, 'sim_robot': 0}" in demo.stdout
+    assert (out / "bag" / "metadata.yaml").is_file() and (out / "tracking.png").is_file()
+
+    trace = trace_from_bag(out / "bag")
+    run = offline_run(PARAMS_DIR / "example4.yaml", duration)
+    # every control step recorded, on the offline time grid
+    assert trace.t.size == run.t.size == 2001
+    np.testing.assert_allclose(trace.t, run.t, rtol=0, atol=1e-12)
+    assert np.max(np.abs(trace.q - run.q)) < 1e-9
+    assert np.max(np.abs(trace.tau - run.tau)) < 1e-6 * max(1.0, np.max(np.abs(run.tau)))
+
+
+# -- (2) live parameters ------------------------------------------------------------------------
+def test_live_parameter_changes(probe: Probe, tmp_path: Path) -> None:
+    names, q, dq = ["joint1", "joint2"], [-0.5, 0.3], [0.2, -0.1]
+    # state_timeout off: no zero-effort command between the probe's sparse states
+    with nodes(("ptsmc_controller", "example3", ("state_timeout:=0.0",)), log_dir=tmp_path) as procs:
+        client = probe.parameters(CONTROLLER)
+        tau = probe.command_for(joint_state(0.5, names, q, dq))
+        np.testing.assert_allclose(tau, expected_torque("example3", 0.5, q, dq), rtol=1e-12, atol=1e-12)
+
+        # Tc1 takes effect at the next update
+        assert set_one(probe, client, "Tc1", 0.6).successful
+        tau = probe.command_for(joint_state(0.6, names, q, dq))
+        np.testing.assert_allclose(tau, expected_torque("example3", 0.6, q, dq, Tc1=0.6), rtol=1e-12, atol=1e-12)
+        assert np.max(np.abs(tau - expected_torque("example3", 0.6, q, dq))) > 1e-3
+
+        # invalid values are rejected with the rule; the old value stays
+        result = set_one(probe, client, "Tc1", -1.0)
+        assert not result.successful and "Tc1" in result.reason
+        result = set_one(probe, client, "alpha1", 0.0)
+        assert not result.successful and result.reason == "alpha1 = 0 must lie in (0, 1e+06]"
+        assert get(probe, client, "Tc1", "alpha1") == [0.6, 4.0]
+
+        # coupled rule 3/2 < beta2*q2 < 2: (1, 1.6) -> (1.9, 0.9) breaks it in either order one at a time
+        result = set_one(probe, client, "beta2", 1.9)
+        assert not result.successful
+        assert result.reason.startswith("beta2*q2 = 3.04 must lie in (1.5, 2)")
+        assert "set_parameters_atomically" in result.reason
+        assert not set_one(probe, client, "q2", 0.9).successful
+        atomic = probe.result(client.set_parameters_atomically(
+            [Parameter("beta2", value=1.9), Parameter("q2", value=0.9)])).result
+        assert atomic.successful, atomic.reason
+        assert get(probe, client, "beta2", "q2") == [1.9, 0.9]
+        tau = probe.command_for(joint_state(0.7, names, q, dq))
+        np.testing.assert_allclose(
+            tau, expected_torque("example3", 0.7, q, dq, Tc1=0.6, beta2=1.9, q2=0.9), rtol=1e-12, atol=1e-12)
+        # ... and one at a time in an order that keeps the rule: q2 first, then beta2
+        assert set_one(probe, client, "q2", 1.0).successful
+        assert set_one(probe, client, "beta2", 1.6).successful
+        assert get(probe, client, "beta2", "q2") == [1.6, 1.0]
+        # structural parameters are read-only
+        result = set_one(probe, client, "robot", "two_link")
+        assert not result.successful and "read-only" in result.reason
+        assert interrupt(procs) == {"ptsmc_controller": 0}, logs(procs)
+
+
+# -- (3) the CLI against the running nodes ------------------------------------------------------
+def ptsmc_all(*commands: list[str], timeout: float = 60.0) -> list[subprocess.CompletedProcess]:
+    """Run several CLI invocations concurrently (each discovers the graph on its own)."""
+    procs = [subprocess.Popen([*PTSMC, *c], cwd=REPO, env=ENV, text=True, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE) for c in commands]
+    done = []
+    try:
+        for c, p in zip(commands, procs):
+            stdout, stderr = p.communicate(timeout=timeout)
+            done.append(subprocess.CompletedProcess(c, p.returncode, stdout, stderr))
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    return done
+
+
+def test_cli_round_trips(probe: Probe, tmp_path: Path) -> None:
+    realtime = ("mode:=realtime", "real_time_factor:=0.2")
+    probe.watch_states()
+    with nodes(("ptsmc_controller", "example4", ()), ("sim_robot_node", "example4", realtime),
+               log_dir=tmp_path) as procs:
+        assert probe.spin_until(lambda: probe.states and probe.commands, 2 * DISCOVERY), logs(procs)
+        probe.parameters(CONTROLLER)
+        probe.parameters(SIM)
+        wait = ["--timeout", str(DISCOVERY)]
+        set_tc1, describe, coupled, read_only, echo, echo_cmd, node_list, mode = ptsmc_all(
+            ["param", "set", CONTROLLER, "Tc1", "1.5", *wait],
+            ["param", "describe", CONTROLLER, "beta2", "Tc1", *wait],
+            ["param", "set", CONTROLLER, "beta2", "1.3", *wait],
+            ["param", "set", SIM, "dt_plant", "0.001", *wait],
+            ["topic", "echo", "/joint_states", "--once", *wait],
+            ["topic", "echo", "/ptsmc_controller/command", "--once", "--field", "name", *wait],
+            ["node", "list", "--spin-time", "5"],
+            ["param", "get", SIM, "mode", *wait],
+        )
+        (get_tc1,) = ptsmc_all(["param", "get", CONTROLLER, "Tc1", *wait])
+        assert interrupt(procs) == {"ptsmc_controller": 0, "sim_robot_node": 0}, logs(procs)
+
+    assert (set_tc1.returncode, set_tc1.stdout) == (0, "Set parameter successful\n"), set_tc1.stderr
+    assert (get_tc1.returncode, get_tc1.stdout) == (0, "Double value is: 1.5\n"), get_tc1.stderr
+    assert describe.returncode == 0, describe.stderr
+    assert describe.stdout.splitlines() == [
+        "Parameter name: beta2",
+        "  Type: double",
+        "  Description: reaching-law power factor, 3/2 < beta2*q2 < 2 (eq. 15); rule: beta2*q2 must lie in (1.5, 2)",
+        "  Constraints:",
+        "    Additional constraints: > 0",
+        "Parameter name: Tc1",
+        "  Type: double",
+        "  Description: predefined time of the sliding phase [s]",
+        "  Constraints:",
+        "    Min value: 0.001",
+        "    Max value: 1000.0",
+    ]
+    assert coupled.returncode == 1 and coupled.stdout == ""
+    assert coupled.stderr.startswith("Setting parameter failed: beta2*q2 = 2.08 must lie in (1.5, 2) (coupled with q2")
+    assert read_only.returncode == 1
+    assert read_only.stderr == "Setting parameter failed: Trying to set a read-only parameter: dt_plant.\n"
+    assert echo.returncode == 0, echo.stderr
+    lines = echo.stdout.splitlines()
+    assert lines[:4] == ["header:", "  stamp:", lines[2], lines[3]] and lines[2].startswith("    sec: ")
+    assert "name:\n- joint1\n- joint2\n" in echo.stdout and "position:\n- " in echo.stdout
+    assert lines[-1] == "---" and echo.stdout.count("---") == 1
+    assert echo_cmd.returncode == 0 and "joint1" in echo_cmd.stdout and echo_cmd.stdout.endswith("---\n"), echo_cmd.stderr
+    assert {CONTROLLER, SIM} <= set(node_list.stdout.split()), node_list.stderr
+    assert mode.stdout == "String value is: realtime\n", mode.stderr
+
+
+# -- (4) joint names ----------------------------------------------------------------------------
+def test_joint_states_mapped_by_name(probe: Probe, tmp_path: Path) -> None:
+    q, dq = [0.4, -0.2], [0.1, 0.3]
+    with nodes(("ptsmc_controller", "example3", ()), log_dir=tmp_path) as procs:
+        # another order plus an extra joint
+        shuffled = joint_state(0.25, ["gripper", "joint2", "joint1"], [9.0, q[1], q[0]], [-9.0, dq[1], dq[0]])
+        tau = probe.command_for(shuffled)
+        np.testing.assert_allclose(tau, expected_torque("example3", 0.25, q, dq), rtol=1e-12, atol=1e-12)
+        # a state missing a controlled joint (or its velocity) gives no command: the next command is
+        # the zero effort sent state_timeout = 0.5 s after the last valid state
+        n = len(probe.commands)
+        probe.state_pub.publish(joint_state(0.3, ["joint2", "gripper"], [0.1, 0.2], [0.0, 0.0]))
+        probe.state_pub.publish(JointState(name=["joint1", "joint2"], position=q))
+        probe.spin_until(lambda: False, 1.5)
+        assert [c.tolist() for c in probe.commands[n:]] == [[0.0, 0.0]]
+        tau = probe.command_for(joint_state(0.35, ["joint1", "joint2"], q, dq))
+        np.testing.assert_allclose(tau, expected_torque("example3", 0.35, q, dq), rtol=1e-12, atol=1e-12)
+        assert interrupt(procs) == {"ptsmc_controller": 0}, logs(procs)
+
+
+# -- (5) every params file ------------------------------------------------------------------------
+@pytest.mark.parametrize("scenario", sorted(p.stem for p in PARAMS_DIR.glob("*.yaml")))
+def test_params_file_starts_and_stops_cleanly(scenario: str, probe: Probe, tmp_path: Path) -> None:
+    probe.watch_states()
+    with nodes(("ptsmc_controller", scenario, ()), ("sim_robot_node", scenario, ()), log_dir=tmp_path) as procs:
+        looping = probe.spin_until(lambda: len(probe.commands) > 5 and len(probe.states) > 5, 2 * DISCOVERY)
+        assert looping, logs(procs)
+        assert interrupt(procs) == {"ptsmc_controller": 0, "sim_robot_node": 0}, logs(procs)
+    names = list(probe.states[-1].name)
+    assert len(probe.commands[-1]) == len(names) == len(load_params_file(PARAMS_DIR / f"{scenario}.yaml")[1]["q0"])
+
+
+def test_invalid_configuration_is_one_line(tmp_path: Path) -> None:
+    cases = [
+        ("ptsmc_controller", "beta2:=1.3", "ptsmc_controller: invalid configuration: beta2*q2 = 2.08 must lie in (1.5, 2)"),
+        ("ptsmc_controller", "Tc1:=2", "ptsmc_controller: invalid configuration: Tc1 = 2 is of type integer, "
+                                       "must be of type double (write 2.0)"),
+        ("sim_robot_node", "dt_control:=0.00015", "sim_robot: invalid configuration: dt_control/dt_plant = 1.5: "
+                                                  "must be a whole number >= 1 (the control period is a number of plant steps)"),
+        ("sim_robot_node", "q0:=[1.0]", "sim_robot: invalid configuration: q0 has 1 elements, must have one per joint "
+                                        "(2: ['joint1', 'joint2'])"),
+    ]
+    procs = [subprocess.Popen([str(BIN / exe), "--ros-args", "--params-file", str(PARAMS_DIR / "example3.yaml"),
+                               "-p", override], env=ENV, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+             for exe, override, _ in cases]
+    for (_, _, message), p in zip(cases, procs):
+        stdout, stderr = p.communicate(timeout=60)
+        assert (p.returncode, stdout, stderr) == (2, "", message + "\n")
