@@ -235,7 +235,7 @@ class PTSMCControllerNode(Node):
         self._rx_last = time.monotonic()
         self._stale = False
         self._refresh(q)
-        ref = (self._trajectory or self._param_ref)(t)
+        ref = (self._trajectory if self._trajectory is not None else self._param_ref)(t)
         tau = np.asarray(self.controller.update(t, q, dq, ref), dtype=float)
         if not np.all(np.isfinite(tau)):
             self._stats["nonfinite"] += 1
@@ -353,9 +353,13 @@ class PTSMCControllerNode(Node):
             status.level, status.message = DiagnosticStatus.WARN, "saturation active (effort clamp or numerical cap)"
         else:
             status.level, status.message = DiagnosticStatus.OK, "running"
-        values = {"controller": self.controller.label, "reference": "trajectory" if self._trajectory else
-                  self.params["reference"], "last stamp [s]": f"{self._t_last}", "update rate [1/s wall]":
-                  f"{self._rate:.1f}", **{k: str(v) for k, v in self._stats.items()}}
+        values = {
+            "controller": self.controller.label,
+            "reference": "~/joint_trajectory" if self._trajectory is not None else self.params["reference"],
+            "last stamp [s]": f"{self._t_last}",
+            "update rate [1/s wall]": f"{self._rate:.1f}",
+            **{k: str(v) for k, v in self._stats.items()},
+        }
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()

@@ -15,6 +15,8 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 import argparse  # noqa: E402
 import functools  # noqa: E402
+import importlib  # noqa: E402
+import shutil  # noqa: E402
 import signal  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -45,17 +47,17 @@ if TYPE_CHECKING:
 CONTROLLER_NODE = "ptsmc_controller"
 SIM_NODE = "sim_robot"
 PARAMS_DIR = Path(__file__).resolve().parents[1] / "params"
+#: The recorder's readers keep everything until the bag writer has taken it.
+RECORD_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+START_TIMEOUT = 30.0
+MATCH_SETTLE = 1.0
+STOP_TIMEOUT = 10.0
 
 
 @functools.cache
 def typestore() -> Any:
     """The rosbags type store of ROS 2 Jazzy (message definitions, CDR)."""
     return get_typestore(Stores.ROS2_JAZZY)
-
-RECORD_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
-START_TIMEOUT = 30.0
-MATCH_SETTLE = 1.0
-STOP_TIMEOUT = 10.0
 
 
 # -- the scenario, offline ---------------------------------------------------------------------
@@ -113,8 +115,8 @@ class Recorder:
             if len(types) != 1 or msgtype not in typestore().types:
                 self.skipped.add(topic)
                 continue
-            module, _, name = msgtype.split("/")
-            cls = getattr(__import__(f"{module}.msg", fromlist=[name]), name)
+            package, _, name = msgtype.split("/")
+            cls = getattr(importlib.import_module(f"{package}.msg"), name)
             self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=typestore())
             self.counts[topic] = 0
             self.subscriptions[topic] = self.node.create_subscription(
@@ -219,6 +221,7 @@ class DemoResult:
     out: Path
     bag: Path
     plot: Path
+    trace: Trace
     sim_seconds: float
     wall_seconds: float
     exit_codes: dict[str, int]
@@ -289,8 +292,9 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
         for f in logs.values():
             f.close()
         rclpy.try_shutdown(context=context)
-    plot = plot_trace(trace_from_bag(bag), out / "tracking.png", scenario)
-    return DemoResult(out, bag, plot, duration, wall, codes, dict(recorder.counts))
+    trace = trace_from_bag(bag)
+    plot = plot_trace(trace, out / "tracking.png", scenario)
+    return DemoResult(out, bag, plot, trace, duration, wall, codes, dict(recorder.counts))
 
 
 # -- reporting -----------------------------------------------------------------------------------
@@ -318,11 +322,12 @@ def plot_trace(trace: Trace, path: Path, title: str) -> Path:
 def metrics_table(trace: Trace) -> str:
     """Table 2's metrics per joint (definitions of ptsmc_core.metrics, at the control step)."""
     rows = M.metrics_from_arrays(trace.t, trace.e, trace.tau)
-    head = "| joint | ts (s) | e_ss | tau_max | IAE | ECI |\n|---|---|---|---|---|---|"
-    fmt = lambda x: "not settled" if x is None else f"{x:.4g}"
-    lines = [f"| {j + 1} | {fmt(r['ts'])} | {fmt(r['e_ss'])} | {fmt(r['tau_max'])} | {fmt(r['iae'])} | "
-             f"{fmt(r['eci'])} |" for j, r in enumerate(rows)]
-    return "\n".join([head, *lines])
+    keys = ("ts", "e_ss", "tau_max", "iae", "eci")
+    lines = ["| joint | ts (s) | e_ss | tau_max | IAE | ECI |", "|---|---|---|---|---|---|"]
+    for j, row in enumerate(rows):
+        cells = ["not settled" if row[k] is None else f"{row[k]:.4g}" for k in keys]
+        lines.append(f"| {j + 1} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def agreement(trace: Trace, run: "RobotRun") -> tuple[float, float, int]:
@@ -345,23 +350,28 @@ def _scenarios() -> list[str]:
 
 def _main(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else _default_out(args.scenario)
-    if (out / "bag").exists():
-        print(f"ptsmc demo: {out / 'bag'} exists already; choose another --out", file=sys.stderr)
-        return 1
+    bag = out / "bag"
+    if bag.exists():
+        if not (bag / "metadata.yaml").is_file():
+            print(f"ptsmc demo: {bag} exists and is not a bag; choose another --out", file=sys.stderr)
+            return 1
+        print(f"replacing the bag of a previous run in {bag}")
+        shutil.rmtree(bag)
     try:
         result = run_demo(args.scenario, args.duration, out)
     except DemoError as exc:
         print(f"ptsmc demo: {exc}", file=sys.stderr)
         return 1
-    trace = trace_from_bag(result.bag)
+    trace = result.trace
     print(f"\nTable 2 metrics over ROS ({args.scenario}, {trace.t.size} samples, "
           f"t = 0 ... {trace.t[-1]:g} s, control step {np.median(np.diff(trace.t)):g} s):")
     print(metrics_table(trace))
-    print("Definitions: " + "; ".join(f"{k}: {v}" for k, v in M.DEFINITIONS.items()))
-    print("(sums are over the recorded control steps, not the offline reproductions' 1e-4 s log step)")
+    print("\n".join(f"  {k}: {v}" for k, v in M.DEFINITIONS.items()))
+    print("  (here the sums run over the recorded control steps, not the offline reproductions' 1e-4 s log step)")
     dq, dtau, n = agreement(trace, offline_run(PARAMS_DIR / f"{args.scenario}.yaml", args.duration))
     print(f"\nlockstep vs offline simulate_robot (same steps, {n} samples): max |dq| = {dq:.3g}, "
-          f"max |dtau| = {dtau:.3g}")
+          f"max |dtau| = {dtau:.3g}\n(the nodes' time is whole-nanosecond stamps, the offline one k*dt: 1-ulp "
+          "time differences, amplified where the torque chatters)")
     print(f"lockstep rate: {result.sim_seconds / result.wall_seconds:.3g} sim s per wall s "
           f"({result.sim_seconds:g} sim s in {result.wall_seconds:.2f} wall s)")
     print(f"node exit codes: {result.exit_codes}")

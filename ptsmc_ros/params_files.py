@@ -39,7 +39,8 @@ UR5_CONTROLLER = {
     "sine_offset": UR5_POSE,
 }
 UR5_SIM = {
-    "robot": "ur5", "q0": tuple(q + 0.2 for q in UR5_POSE), "disturbance": ("sine: {amplitude: [2.0, 2.0, 1.0, 0.2, 0.2, 0.05], omega: 3.0}",),
+    "robot": "ur5", "q0": tuple(q + 0.2 for q in UR5_POSE),
+    "disturbance": ("sine: {amplitude: [2.0, 2.0, 1.0, 0.2, 0.2, 0.05], omega: 3.0}",),
     **_TIMING,
 }
 

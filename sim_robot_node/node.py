@@ -17,13 +17,16 @@ Modes:
 
 Run-time disturbances, like Gazebo's ApplyJointEffort: ``~/apply_joint_effort``
 (trajectory_msgs/JointTrajectory): ``joint_names`` + per point ``effort`` (added torque);
-``header.stamp`` = start on the sim clock (zero = now); point i acts until
-``time_from_start`` of point i (from the start; the previous point's time is where it
-begins). A single point with ``time_from_start`` = 0 acts until ``~/reset``; a message without
-points clears every run-time effort. JointState has no duration field, hence this type.
+``header.stamp`` = start on the sim clock (zero = now); point i acts from the previous point's
+``time_from_start`` (0 for the first) to its own, both counted from the start (bounds a quarter
+plant step early, so that no RK stage time ties with one). A single point with
+``time_from_start`` = 0 acts until ``~/reset``; a message without points clears every run-time
+effort. JointState has no duration field, hence this type.
 
-Services: ``~/reset`` (std_srvs/Trigger: back to q0, dq0, t = 0, run-time efforts cleared),
-``~/pause`` (std_srvs/SetBool).
+Services: ``~/reset`` (std_srvs/Trigger: back to q0, dq0, t = 0, run-time efforts cleared; in
+lockstep the state at t = 0 goes out 0.1 s later, after any command still in flight),
+``~/pause`` (std_srvs/SetBool; in lockstep a command that arrives while paused is applied on
+resume).
 """
 from __future__ import annotations
 
@@ -59,6 +62,7 @@ NODE_NAME = "sim_robot"
 STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 WATCHDOG_PERIOD = 0.01
+RESET_QUIET = 0.1  # lockstep: wall time between ~/reset and the new first state
 MAX_CATCH_UP = 10  # realtime: control periods integrated per timer tick at most
 
 
@@ -75,23 +79,23 @@ class SimRobot(Node):
         reason = self._check(v)
         if reason:
             raise ConfigError(reason)
-        self._runtime: list[Window] = []
-        self._base = make_sim_disturbance(v["disturbance"], self.n)
+        self._runtime: list[Window] = []  # ~/apply_joint_effort
+        self._base = make_sim_disturbance(v["disturbance"], self.n)  # the parameter's
         self.stepper = PlantStepper(
             self.robot, *self._initial_state(v), dt=v["dt_control"], n_sub=n_sub(v),
-            disturbance=self._disturbance)
-        self._apply(v)
+            disturbance=self._disturbance, effort_limit=self._effort_limit(v))
         self._applied = self.params.version
         self.lockstep = v["mode"] == "lockstep"
         self.paused = v["start_paused"]
         self._tau_applied = np.zeros(self.n)
         self._started = False  # lockstep: the first state went out
+        self._restart_at = 0.0  # lockstep: not before this (monotonic) time
         self._waiting = False  # lockstep: a state is out, its command has not arrived
         self._pending: np.ndarray | None = None  # lockstep: command received, step not taken yet
         self._published_at = 0.0
         self._latest = (np.zeros(self.n), -math.inf)  # realtime: (command, wall receive time)
         self._finished_logged = False
-        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", STATE_QOS)
         self._state_pub = self.create_publisher(JointState, "/joint_states", STATE_QOS)
@@ -102,10 +106,10 @@ class SimRobot(Node):
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         if self.lockstep:
-            self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=self._steady)
+            self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=steady)
         else:
             self._rebase()
-            self._timer = self.create_timer(v["dt_control"] / v["real_time_factor"], self._tick, clock=self._steady)
+            self._timer = self.create_timer(v["dt_control"] / v["real_time_factor"], self._tick, clock=steady)
         self.get_logger().info(
             f"{self.robot.label}: joints {self.joint_names}, {v['mode']}, dt_control = {v['dt_control']:g} s, "
             f"{n_sub(v)} RK4 steps of {v['dt_plant']:g} s" + (", paused" if self.paused else ""))
@@ -129,16 +133,16 @@ class SimRobot(Node):
             return str(exc)
         return None
 
-    def _apply(self, v: Mapping[str, Any]) -> None:
-        """Take the current parameter snapshot (at the start of a step)."""
-        self._base = make_sim_disturbance(v["disturbance"], self.n)
-        limit = per_joint("effort_limit", v["effort_limit"] or self.robot.effort_limit, self.n, positive=True)
-        self.stepper.effort_limit = None if np.all(np.isinf(limit)) else limit
+    def _effort_limit(self, v: Mapping[str, Any]) -> np.ndarray:
+        return per_joint("effort_limit", v["effort_limit"] or self.robot.effort_limit, self.n, positive=True)
 
     def _refresh(self) -> None:
+        """Take the current parameter snapshot if it changed (at the start of a step)."""
         if self.params.version != self._applied:
             self._applied = self.params.version
-            self._apply(self.params.values)
+            v = self.params.values
+            self._base = make_sim_disturbance(v["disturbance"], self.n)
+            self.stepper.effort_limit = self._effort_limit(v)
 
     def _disturbance(self, t: float) -> np.ndarray:
         total = self._base(t)
@@ -189,7 +193,7 @@ class SimRobot(Node):
         if self.paused:
             return
         if not self._started:
-            if self._matched():
+            if self._matched() and time.monotonic() >= self._restart_at:
                 self._started = self._waiting = True
                 self._publish_state()
             return
@@ -275,12 +279,13 @@ class SimRobot(Node):
         start = stamp if stamp > 0.0 else self.stepper.t
         if len(ends) == 1 and ends[0] == 0.0:
             ends = [math.inf]
+        shift = 0.25 * self.stepper.dt / self.stepper.n_sub  # bounds off the RK stage times: no round-off ties
         begin = start
         for point, end in zip(msg.points, ends):
             effort = np.zeros(self.n)
             for name, value in zip(msg.joint_names, point.effort):
                 effort[self.joint_names.index(name)] = value
-            self._runtime.append(Window(Step(begin, effort), begin, start + end - begin))
+            self._runtime.append(Window(Step(begin - shift, effort), begin - shift, start + end - begin))
             begin = start + end
         self.get_logger().info(f"run-time effort on {list(msg.joint_names)} from t = {start:g} s until t = {begin:g} s")
 
@@ -291,11 +296,9 @@ class SimRobot(Node):
         self._tau_applied = np.zeros(self.n)
         self._pending = None
         self._finished_logged = False
-        if self.lockstep and self._started and not self.paused:
-            self._waiting = True
-            self._publish_state()
-        elif self.lockstep:
+        if self.lockstep:  # restart after a quiet time: a command in flight must not count for t = 0
             self._started = self._waiting = False
+            self._restart_at = time.monotonic() + RESET_QUIET
         else:
             self._rebase()
             self._publish_state()

@@ -26,13 +26,20 @@ from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from rclpy.time import Time  # noqa: E402
+from builtin_interfaces.msg import Duration  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 
+from ptsmc_core.references import SampledReference  # noqa: E402
 from ptsmc_core.robot_control.factory import make_controller  # noqa: E402
+from ptsmc_core.sim.robot import PlantStepper  # noqa: E402
 from ptsmc_ros.controller_node import parameter_reference  # noqa: E402
 from ptsmc_ros.demo import PARAMS_DIR, load_params_file, offline_run, trace_from_bag  # noqa: E402
+from ptsmc_ros.params_files import SCENARIOS, render_scenario  # noqa: E402
 from ptsmc_ros.parameters import build_robot_model  # noqa: E402
+from sim_robot_node.schema import make_sim_disturbance, n_sub  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -157,6 +164,11 @@ def probe() -> Iterator[Probe]:
         p.close()
 
 
+def seconds(msg: Any) -> float:
+    """A message's header stamp in seconds."""
+    return Time.from_msg(msg.header.stamp).nanoseconds * 1e-9
+
+
 def joint_state(t: float, names: list[str], q: list[float], dq: list[float]) -> JointState:
     msg = JointState(name=names, position=q, velocity=dq)
     msg.header.stamp = Time(nanoseconds=round(t * 1e9)).to_msg()
@@ -198,6 +210,29 @@ def test_lockstep_example4_matches_offline(tmp_path: Path) -> None:
     np.testing.assert_allclose(trace.t, run.t, rtol=0, atol=1e-12)
     assert np.max(np.abs(trace.q - run.q)) < 1e-9
     assert np.max(np.abs(trace.tau - run.tau)) < 1e-6 * max(1.0, np.max(np.abs(run.tau)))
+    # the residue is the controller's time: whole-nanosecond stamps instead of k * dt. With the
+    # same time, the offline step sequence is bit-identical to the recording
+    q, tau = stamped_time_loop("example4", trace.t.size)
+    assert np.array_equal(q, trace.q) and np.array_equal(tau, trace.tau)
+
+
+def stamped_time_loop(scenario: str, n_samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """The closed loop of ``simulate_robot`` with the controller's time rounded to nanoseconds."""
+    cv, sv = load_params_file(PARAMS_DIR / f"{scenario}.yaml")
+    plant, nominal = build_robot_model(sv), build_robot_model(cv)
+    controller = make_controller(cv["controller"], nominal, cv)
+    q0 = np.array(sv["q0"], dtype=float)
+    ref = parameter_reference(cv, nominal.nv, q0)
+    stepper = PlantStepper(plant, q0, None, dt=sv["dt_control"], n_sub=n_sub(sv),
+                           disturbance=make_sim_disturbance(sv["disturbance"], plant.nv))
+    qs, taus = [], []
+    for k in range(n_samples):
+        state = stepper.state
+        t = round(state.t * 1e9) * 1e-9
+        taus.append(controller.update(t, state.q, state.dq, ref(t)))
+        qs.append(state.q)
+        stepper.step(taus[-1])
+    return np.array(qs), np.array(taus)
 
 
 # -- (2) live parameters ------------------------------------------------------------------------
@@ -310,7 +345,8 @@ def test_cli_round_trips(probe: Probe, tmp_path: Path) -> None:
     assert lines[:4] == ["header:", "  stamp:", lines[2], lines[3]] and lines[2].startswith("    sec: ")
     assert "name:\n- joint1\n- joint2\n" in echo.stdout and "position:\n- " in echo.stdout
     assert lines[-1] == "---" and echo.stdout.count("---") == 1
-    assert echo_cmd.returncode == 0 and "joint1" in echo_cmd.stdout and echo_cmd.stdout.endswith("---\n"), echo_cmd.stderr
+    assert echo_cmd.returncode == 0, echo_cmd.stderr
+    assert "joint1" in echo_cmd.stdout and echo_cmd.stdout.endswith("---\n")
     assert {CONTROLLER, SIM} <= set(node_list.stdout.split()), node_list.stderr
     assert mode.stdout == "String value is: realtime\n", mode.stderr
 
@@ -349,17 +385,96 @@ def test_params_file_starts_and_stops_cleanly(scenario: str, probe: Probe, tmp_p
 
 def test_invalid_configuration_is_one_line(tmp_path: Path) -> None:
     cases = [
-        ("ptsmc_controller", "beta2:=1.3", "ptsmc_controller: invalid configuration: beta2*q2 = 2.08 must lie in (1.5, 2)"),
-        ("ptsmc_controller", "Tc1:=2", "ptsmc_controller: invalid configuration: Tc1 = 2 is of type integer, "
-                                       "must be of type double (write 2.0)"),
-        ("sim_robot_node", "dt_control:=0.00015", "sim_robot: invalid configuration: dt_control/dt_plant = 1.5: "
-                                                  "must be a whole number >= 1 (the control period is a number of plant steps)"),
-        ("sim_robot_node", "q0:=[1.0]", "sim_robot: invalid configuration: q0 has 1 elements, must have one per joint "
-                                        "(2: ['joint1', 'joint2'])"),
+        ("ptsmc_controller", "beta2:=1.3", "beta2*q2 = 2.08 must lie in (1.5, 2)"),
+        ("ptsmc_controller", "Tc1:=2", "Tc1 = 2 is of type integer, must be of type double (write 2.0)"),
+        ("sim_robot_node", "dt_control:=0.00015",
+         "dt_control/dt_plant = 1.5: must be a whole number >= 1 (the control period is a number of plant steps)"),
+        ("sim_robot_node", "q0:=[1.0]", "q0 has 1 elements, must have one per joint (2: ['joint1', 'joint2'])"),
     ]
     procs = [subprocess.Popen([str(BIN / exe), "--ros-args", "--params-file", str(PARAMS_DIR / "example3.yaml"),
                                "-p", override], env=ENV, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
              for exe, override, _ in cases]
-    for (_, _, message), p in zip(cases, procs):
+    for (exe, _, reason), p in zip(cases, procs):
         stdout, stderr = p.communicate(timeout=60)
-        assert (p.returncode, stdout, stderr) == (2, "", message + "\n")
+        node = "sim_robot" if exe == "sim_robot_node" else exe
+        assert (p.returncode, stdout, stderr) == (2, "", f"{node}: invalid configuration: {reason}\n")
+
+
+# -- the simulator's services and run-time efforts ---------------------------------------------
+def test_sim_pause_reset_and_apply_joint_effort(probe: Probe, tmp_path: Path) -> None:
+
+    disturbances: list[JointState] = []
+    zero = Float64MultiArray(data=[0.0, 0.0])
+    command_pub = probe.node.create_publisher(Float64MultiArray, "/effort_controller/commands", RELIABLE)
+    # the probe is the controller: zero effort for every state
+    probe.node.create_subscription(JointState, "/joint_states", lambda m: (probe.states.append(m),
+                                                                            command_pub.publish(zero)), RELIABLE)
+    probe.node.create_subscription(JointState, "/sim_robot/disturbance", disturbances.append, RELIABLE)
+    effort_pub = probe.node.create_publisher(JointTrajectory, "/sim_robot/apply_joint_effort", RELIABLE)
+    with nodes(("sim_robot_node", "example4", ()), log_dir=tmp_path) as procs:
+        assert probe.spin_until(lambda: probe.states and seconds(probe.states[-1]) >= 0.1, 2 * DISCOVERY), logs(procs)
+        assert probe.states[-1].effort.tolist() == [0.0, 0.0]
+        pause, reset = (probe.node.create_client(t, f"{SIM}/{n}") for t, n in ((SetBool, "pause"), (Trigger, "reset")))
+        assert probe.result(pause.call_async(SetBool.Request(data=True))).success
+        probe.spin_until(lambda: False, 0.2)
+        t_paused = seconds(probe.states[-1])
+        probe.spin_until(lambda: False, 0.3)
+        assert seconds(probe.states[-1]) == t_paused
+
+        # +7 N m on joint2 for 50 ms from now (stamp 0)
+        effort_pub.publish(JointTrajectory(joint_names=["joint2"], points=[
+            JointTrajectoryPoint(effort=[7.0], time_from_start=Duration(nanosec=50_000_000))]))
+        probe.spin_until(lambda: False, 0.3)
+        assert probe.result(pause.call_async(SetBool.Request(data=False))).success
+        assert probe.spin_until(lambda: seconds(probe.states[-1]) > t_paused + 0.1, DISCOVERY)
+        base = make_sim_disturbance(("example3",), 2)
+        extra = {round(seconds(m), 6): np.array(m.effort) - base(seconds(m))
+                 for m in disturbances if seconds(m) > t_paused - 0.01}
+        # the state at t_paused went out before the effort arrived; it acts on [t_paused, t_paused + 0.05)
+        window = [t for t in extra if t_paused < t < t_paused + 0.05 - 1e-9]
+        assert len(window) == 49, sorted(extra)
+        assert all(np.allclose(extra[t], [0.0, 7.0]) for t in window)
+        assert all(np.allclose(extra[t], 0.0) for t in extra if t not in window)
+
+        result = probe.result(reset.call_async(Trigger.Request()))
+        assert result.success and result.message.startswith("reset to t = 0")
+        n = len(probe.states)
+        assert probe.spin_until(lambda: any(seconds(m) == 0.0 for m in probe.states[n:]), DISCOVERY)
+        first = next(m for m in probe.states[n:] if seconds(m) == 0.0)
+        assert first.position.tolist() == [-1.0, 0.0]
+        assert interrupt(procs) == {"sim_robot_node": 0}, logs(procs)
+
+
+def test_params_files_are_generated_from_the_schemas() -> None:
+    assert sorted(SCENARIOS) == sorted(p.stem for p in PARAMS_DIR.glob("*.yaml"))
+    for name in SCENARIOS:
+        assert (PARAMS_DIR / f"{name}.yaml").read_text() == render_scenario(name), \
+            f"params/{name}.yaml is stale: run python -m ptsmc_ros.params_files"
+
+
+def test_reference_from_joint_trajectory(probe: Probe, tmp_path: Path) -> None:
+
+    references: list[JointState] = []
+    probe.node.create_subscription(JointState, f"{CONTROLLER}/reference", references.append, RELIABLE)
+    trajectory_pub = probe.node.create_publisher(JointTrajectory, f"{CONTROLLER}/joint_trajectory", RELIABLE)
+    names, q, dq = ["joint1", "joint2"], [0.1, 0.2], [0.0, 0.0]
+    with nodes(("ptsmc_controller", "example3", ("state_timeout:=0.0",)), log_dir=tmp_path) as procs:
+        probe.command_for(joint_state(0.5, names, q, dq))
+        assert probe.spin_until(lambda: trajectory_pub.get_subscription_count() > 0, DISCOVERY)
+        # joints in the other order; stamp 0 = from the latest state (t = 0.5), joined from q there
+        points = [JointTrajectoryPoint(positions=[0.6, 0.4], time_from_start=Duration(sec=1)),
+                  JointTrajectoryPoint(positions=[0.8, 0.5], time_from_start=Duration(sec=2))]
+        bad = JointTrajectory(joint_names=["joint2", "elbow"], points=points)
+        trajectory_pub.publish(bad)  # unknown joint: rejected
+        trajectory_pub.publish(JointTrajectory(joint_names=["joint2", "joint1"], points=points))
+        probe.spin_until(lambda: False, 0.5)
+        for t in (1.0, 2.0, 3.0):
+            probe.command_for(joint_state(t, names, q, dq))
+        assert probe.spin_until(lambda: len(references) >= 4, DISCOVERY)
+        expected = SampledReference([0.5, 1.5, 2.5], [q, [0.4, 0.6], [0.5, 0.8]])
+        for msg in references[-3:]:
+            t = seconds(msg)
+            np.testing.assert_allclose(msg.position, expected(t).q, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(msg.velocity, expected(t).dq, rtol=0, atol=1e-12)
+        assert "rejected ~/joint_trajectory" in procs[0].log.read_text()
+        assert interrupt(procs) == {"ptsmc_controller": 0}, logs(procs)
