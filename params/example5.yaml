@@ -141,8 +141,16 @@ ptsmc_controller:
     sine_offset: [0.0]
     # hold: q_d per joint; empty = the first measured position [rad or m]
     # hold_position: []  (not set: the default)
-    # wall time without a new joint state after which one zero-effort command is sent (0 = off) [s]; >= 0
+    # wall time without a new valid joint state after which the stale_output command is sent (0 = off) [s]; >= 0
     state_timeout: 0.5
+    # command while the joint state is stale: zero effort, hold (the last command) or gravity (nominal G0(q) at the last position), clamped to effort_limit; one of `zero`, `hold`, `gravity`
+    stale_output: zero
+    # wall period at which the stale_output command is re-sent while stale (0 = sent once) [s]; >= 0
+    stale_period: 0.0
+    # a state stamp more than this after the previous one is a time jump (as is any step backwards) [s]; > 0
+    max_time_jump: 0.5
+    # policy on a time jump: reset (integrators and adaptive estimates back to their initial values) or keep (estimates kept; a step backwards still restarts the reference); one of `reset`, `keep`
+    on_time_jump: reset
 
 sim_robot:
   ros__parameters:

@@ -1,10 +1,17 @@
 """``ptsmc_controller``: the paper's robot controllers (and the baselines) as a ROS 2 node.
 
-On every new ``/joint_states`` message (mapped by joint name; extra joints ignored, a message
-missing a controlled joint or its velocity is rejected) the controller computes the torque for
-the message's stamp and publishes ``/effort_controller/commands`` (Float64MultiArray, order =
-``joints``). Stamps drive the time: a repeated stamp is ignored (the simulator re-sends a state
-whose command it did not get), an earlier stamp (simulator reset) resets the controller.
+On every new ``/joint_states`` message (mapped by joint name; extra joints ignored) the
+controller computes the torque for the message's stamp and publishes
+``/effort_controller/commands`` (Float64MultiArray, order = ``joints``). A message with a
+missing or duplicate joint name, position/velocity/effort arrays not one per name (an empty
+velocity included) or a non-finite controlled value is rejected: no command, counted
+(``rejected`` and ``last reject reason`` on /diagnostics), warned about at most once a second.
+Stamps drive the time: a repeated stamp is ignored (the simulator re-sends a state whose command
+it did not get); an earlier stamp (simulator reset) or one more than ``max_time_jump`` later is a
+time jump (``time_jumps``, ``last time jump``): ``on_time_jump`` = reset resets the controller,
+keep keeps its estimates; a step backwards also restarts the reference. Every command goes
+through one path: non-finite -> zero effort, then the clamp to ``effort_limit``; a non-finite
+torque also resets the controller (its estimates may be non-finite too).
 
 Subscription QoS: reliable, depth 10, not REP 2003's best-effort depth 1. In lockstep every
 state must produce exactly one command: a best-effort drop would stall the loop until the
@@ -26,8 +33,10 @@ time); a first point after the start is joined from the measured state. A trajec
 points, a change of a reference parameter or a simulator reset returns to the parameter
 reference.
 
-No new state for ``state_timeout`` (wall time) after the first one: one zero-effort command
-(ros2_controllers' timeout convention) and an ERROR on /diagnostics until states resume.
+No new valid state for ``state_timeout`` (wall time) after the first one: the ``stale_output``
+command (zero effort, ros2_controllers' timeout convention; hold = the last command; gravity =
+nominal G0 at the last position), re-sent every ``stale_period`` (0 = once) by a wall timer,
+and an ERROR on /diagnostics until valid states resume (control then resumes by itself).
 Service ``~/reset_adaptation`` (std_srvs/Trigger) resets the adaptive estimates (and any
 integral state of the baselines).
 """
@@ -57,7 +66,7 @@ from ptsmc_core.references import (  # noqa: E402
 from ptsmc_core.robot_control.base import RefSample  # noqa: E402
 from ptsmc_core.robot_control.factory import apply_values, controller_kind, make_controller  # noqa: E402
 from ptsmc_core.robot_control.schema import ROBOT_CONTROL_SCHEMA  # noqa: E402
-from ptsmc_core.schema import NONNEGATIVE, Field, Schema  # noqa: E402
+from ptsmc_core.schema import NONNEGATIVE, POSITIVE, Field, Schema  # noqa: E402
 from ptsmc_ros.parameters import (  # noqa: E402
     ConfigError, SchemaParameters, build_robot_model, robot_fields, run_node)
 
@@ -92,14 +101,30 @@ REFERENCE_FIELDS = [
           unit="rad or m", group=_REF),
 ]
 REFERENCE_PARAMS = tuple(f.name for f in REFERENCE_FIELDS)
+STALE_OUTPUTS = ("zero", "hold", "gravity")
+TIME_JUMP_POLICIES = ("reset", "keep")
 
 CONTROLLER_NODE_SCHEMA = (
     Schema.of(robot_fields("two_link_nominal", "nominal")) + ROBOT_CONTROL_SCHEMA
     + Schema.of([
         *REFERENCE_FIELDS,
         Field("state_timeout", "double", 0.5,
-              "wall time without a new joint state after which one zero-effort command is sent (0 = off)",
+              "wall time without a new valid joint state after which the stale_output command is sent "
+              "(0 = off)", NONNEGATIVE, unit="s", group="timing"),
+        Field("stale_output", "string", "zero",
+              "command while the joint state is stale: zero effort, hold (the last command) or gravity "
+              "(nominal G0(q) at the last position), clamped to effort_limit", choices=STALE_OUTPUTS,
+              group="timing"),
+        Field("stale_period", "double", 0.0,
+              "wall period at which the stale_output command is re-sent while stale (0 = sent once)",
               NONNEGATIVE, unit="s", group="timing"),
+        Field("max_time_jump", "double", 0.5,
+              "a state stamp more than this after the previous one is a time jump (as is any step "
+              "backwards)", POSITIVE, unit="s", group="timing"),
+        Field("on_time_jump", "string", "reset",
+              "policy on a time jump: reset (integrators and adaptive estimates back to their initial "
+              "values) or keep (estimates kept; a step backwards still restarts the reference)",
+              choices=TIME_JUMP_POLICIES, group="timing"),
     ])
 )
 
@@ -156,7 +181,12 @@ class PTSMCControllerNode(Node):
         self._dq_last = np.zeros(self.n)
         self._rx_last = 0.0
         self._stale = False
-        self._stats = {"updates": 0, "rejected": 0, "saturated": 0, "clamped": 0, "nonfinite": 0}
+        self._stale_sent = 0.0  # wall time of the last stale_output command
+        self._tau_last = np.zeros(self.n)  # the last command published (for stale_output = hold)
+        self._reject_reason = ""
+        self._jump_last = ""
+        self._stats = {"updates": 0, "rejected": 0, "saturated": 0, "clamped": 0, "nonfinite": 0,
+                       "time_jumps": 0, "stale_commands": 0}
         self._rate_mark = (time.monotonic(), 0)
         self._rate = 0.0
 
@@ -202,47 +232,89 @@ class PTSMCControllerNode(Node):
             self._trajectory = None
 
     # -- the update ---------------------------------------------------------------------------
-    def _indices(self, names: Sequence[str]) -> list[int] | None:
+    def _indices(self, names: Sequence[str]) -> list[int] | str:
+        """Where each controlled joint is in ``names``, or why the names are unusable."""
         key = tuple(names)
         if key not in self._index:
             where = {name: i for i, name in enumerate(key)}
-            self._index[key] = [where[j] for j in self.joints] if all(j in where for j in self.joints) else None
+            missing = [j for j in self.joints if j not in where]
+            duplicate = sorted({name for name in key if key.count(name) > 1})
+            if duplicate:
+                self._index[key] = f"duplicate joint names {duplicate}"
+            elif missing:
+                self._index[key] = f"missing joints {missing} (names {list(key)})"
+            else:
+                self._index[key] = [where[j] for j in self.joints]
         return self._index[key]
 
     def _reject(self, why: str) -> None:
         self._stats["rejected"] += 1
+        self._reject_reason = why
         self.get_logger().warn(f"rejected a joint state: {why}", throttle_duration_sec=1.0)
 
     def _on_state(self, msg: JointState) -> None:
         idx = self._indices(msg.name)
-        if idx is None:
-            return self._reject(f"names {list(msg.name)} lack some of {self.joints}")
-        if len(msg.position) != len(msg.name) or len(msg.velocity) != len(msg.name):
-            return self._reject("position and velocity must have one value per name")
+        if isinstance(idx, str):
+            return self._reject(idx)
+        n_names = len(msg.name)
+        if len(msg.position) != n_names:
+            return self._reject(f"{len(msg.position)} positions for {n_names} names")
+        if len(msg.velocity) != n_names:
+            return self._reject("empty velocity" if not len(msg.velocity)
+                                else f"{len(msg.velocity)} velocities for {n_names} names")
+        if len(msg.effort) not in (0, n_names):
+            return self._reject(f"{len(msg.effort)} efforts for {n_names} names")
         t = Time.from_msg(msg.header.stamp).nanoseconds * 1e-9
         if t == self._t_last:
             return
-        q = np.array([msg.position[i] for i in idx])
-        dq = np.array([msg.velocity[i] for i in idx])
+        q = np.array([msg.position[i] for i in idx], dtype=float)
+        dq = np.array([msg.velocity[i] for i in idx], dtype=float)
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
             return self._reject("non-finite position or velocity")
-        if self._t_last is not None and t < self._t_last:
-            self.controller.reset()
-            self._trajectory = None
-            self._param_ref = None
-            self.get_logger().info(f"time went back ({self._t_last:g} -> {t:g} s): controller reset")
+        if self._t_last is not None and (t < self._t_last or t - self._t_last > self.params["max_time_jump"]):
+            self._on_time_jump(self._t_last, t)
         self._t_last, self._q_last, self._dq_last = t, q, dq
         self._rx_last = time.monotonic()
         self._stale = False
         self._refresh(q)
         ref = (self._trajectory if self._trajectory is not None else self._param_ref)(t)
-        tau = np.asarray(self.controller.update(t, q, dq, ref), dtype=float)
+        try:
+            with np.errstate(all="ignore"):
+                tau = np.asarray(self.controller.update(t, q, dq, ref), dtype=float).reshape(self.n)
+        except (ArithmeticError, ValueError) as exc:  # an extreme state must not kill the node
+            self.get_logger().error(f"controller failed at t = {t:g} s ({exc}): sending zero effort",
+                                    throttle_duration_sec=1.0)
+            tau = np.full(self.n, np.nan)
+        if not np.all(np.isfinite(tau)):  # its states may be poisoned: start afresh at the next state
+            self.controller.reset()
+        tau = self._publish_command(tau, f"t = {t:g} s")
+        self._publish_monitors(msg.header.stamp, ref, tau)
+
+    def _publish_command(self, tau: np.ndarray, where: str) -> np.ndarray:
+        """The single path to the command topic: non-finite -> zero effort, then the effort clamp."""
         if not np.all(np.isfinite(tau)):
             self._stats["nonfinite"] += 1
-            self.get_logger().error(f"non-finite torque at t = {t:g} s: sending zero effort", throttle_duration_sec=1.0)
+            self.get_logger().error(f"non-finite torque at {where}: sending zero effort", throttle_duration_sec=1.0)
             tau = np.zeros(self.n)
+        limit = self.controller.effort_limit
+        tau = np.clip(tau, -limit, limit)
+        self._tau_last = tau
         self._cmd_pub.publish(Float64MultiArray(data=tau.tolist()))
-        self._publish_monitors(msg.header.stamp, ref, tau)
+        return tau
+
+    def _on_time_jump(self, t_prev: float, t: float) -> None:
+        """A step backwards (simulator reset) or forward by more than ``max_time_jump``."""
+        self._stats["time_jumps"] += 1
+        kind = "back" if t < t_prev else "forward"
+        policy = self.params["on_time_jump"]
+        self._jump_last = f"{kind}: {t_prev:g} -> {t:g} s ({policy})"
+        if policy == "reset":
+            self.controller.reset()
+        if kind == "back":  # the reference restarts with the simulation
+            self._trajectory = None
+            self._param_ref = None
+        done = "controller reset" if policy == "reset" else "estimates kept"
+        self.get_logger().warn(f"time jumped {kind} ({t_prev:g} -> {t:g} s): {done}", throttle_duration_sec=1.0)
 
     def _publish_monitors(self, stamp: Any, ref: RefSample, tau: np.ndarray) -> None:
         out = self.controller.last
@@ -329,14 +401,36 @@ class PTSMCControllerNode(Node):
                             else f"{self.controller.name} has no adaptation: its states were reset")
         return response
 
+    def _stale_command(self) -> np.ndarray:
+        kind = self.params["stale_output"]
+        if kind == "hold":
+            return self._tau_last.copy()
+        if kind == "gravity" and self._q_last is not None:
+            try:
+                with np.errstate(all="ignore"):
+                    return np.asarray(self.nominal.gravity(self._q_last), dtype=float).reshape(self.n)
+            except (ArithmeticError, ValueError):
+                return np.zeros(self.n)
+        return np.zeros(self.n)
+
     def _check_stale(self) -> None:
         timeout = self.params["state_timeout"]
-        if self._t_last is None or self._stale or timeout <= 0.0:
+        if self._t_last is None or timeout <= 0.0:
             return
-        if time.monotonic() - self._rx_last > timeout:
+        now = time.monotonic()
+        if not self._stale:
+            if now - self._rx_last <= timeout:
+                return
             self._stale = True
-            self._cmd_pub.publish(Float64MultiArray(data=[0.0] * self.n))
-            self.get_logger().warn(f"no joint state for {timeout:g} s: sent zero effort")
+            self.get_logger().warn(f"no valid joint state for {timeout:g} s: sending "
+                                   f"{self.params['stale_output']} output")
+        else:
+            period = self.params["stale_period"]
+            if period <= 0.0 or now - self._stale_sent < period:
+                return
+        self._stale_sent = now
+        self._stats["stale_commands"] += 1
+        self._publish_command(self._stale_command(), "stale output")
 
     def _publish_diagnostics(self) -> None:
         now = time.monotonic()
@@ -348,7 +442,8 @@ class PTSMCControllerNode(Node):
             status.level, status.message = DiagnosticStatus.WARN, "no joint state received yet"
         elif self._stale:
             age = now - self._rx_last
-            status.level, status.message = DiagnosticStatus.ERROR, f"joint state stale ({age:.1f} s): zero effort sent"
+            status.level, status.message = (
+                DiagnosticStatus.ERROR, f"joint state stale ({age:.1f} s): {self.params['stale_output']} output sent")
         elif self.controller.last is not None and self.controller.last.saturated:
             status.level, status.message = DiagnosticStatus.WARN, "saturation active (effort clamp or numerical cap)"
         else:
@@ -359,6 +454,8 @@ class PTSMCControllerNode(Node):
             "last stamp [s]": f"{self._t_last}",
             "update rate [1/s wall]": f"{self._rate:.1f}",
             **{k: str(v) for k, v in self._stats.items()},
+            "last reject reason": self._reject_reason,
+            "last time jump": self._jump_last,
         }
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         array = DiagnosticArray(status=[status])

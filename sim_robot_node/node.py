@@ -23,6 +23,23 @@ plant step early, so that no RK stage time ties with one). A single point with
 ``time_from_start`` = 0 acts until ``~/reset``; a message without points clears every run-time
 effort. JointState has no duration field, hence this type.
 
+Faults:
+
+- Bad commands (wrong length, NaN/inf) are dropped and counted; the last valid command stays in
+  effect (realtime: it is held, subject to ``command_timeout``; lockstep: the step keeps waiting
+  for a valid command and the state is re-sent after ``command_timeout``). A WARN is logged at most
+  once a second and ``/diagnostics`` (1 Hz, ``sim_robot: plant``) carries ``commands_dropped``
+  and ``last_drop_reason`` (WARN level while drops keep happening).
+- Controller death: realtime applies zero effort once the latest command is older than
+  ``command_timeout`` (and keeps stepping and publishing; diagnostics WARN "command timeout");
+  a restarted controller's commands are applied again as they arrive. Lockstep never steps
+  without a command: it re-publishes the same state every ``command_timeout`` until a command
+  arrives, so a restarted controller picks up at the state where the old one stopped.
+- A diverging plant (:class:`PlantDiverged`: a non-finite state after the RK4 step) stops the
+  stepping (and state publishing): one ERROR log line names the time, the last finite state is
+  kept (it was the last one published), ``/diagnostics`` reports ERROR until ``~/reset``; a
+  non-finite JointState is never published.
+
 Services: ``~/reset`` (std_srvs/Trigger: back to q0, dq0, t = 0, run-time efforts cleared; in
 lockstep the state at t = 0 goes out 0.1 s later, after any command still in flight),
 ``~/pause`` (std_srvs/SetBool; in lockstep a command that arrives while paused is applied on
@@ -39,6 +56,7 @@ import time  # noqa: E402
 from typing import Any, Mapping  # noqa: E402
 
 import numpy as np  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from rclpy.clock import Clock, ClockType  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -95,6 +113,10 @@ class SimRobot(Node):
         self._published_at = 0.0
         self._latest = (np.zeros(self.n), -math.inf)  # realtime: (command, wall receive time)
         self._finished_logged = False
+        self._dropped = 0  # bad commands dropped since start
+        self._dropped_reported = 0  # ... at the last diagnostics message
+        self._drop_reason = ""
+        self._diverged: str | None = None  # PlantDiverged message; stepping stopped until ~/reset
         steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", STATE_QOS)
@@ -105,6 +127,8 @@ class SimRobot(Node):
         self.create_subscription(JointTrajectory, "~/apply_joint_effort", self._on_apply_effort, COMMAND_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if self.lockstep:
             self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=steady)
         else:
@@ -164,7 +188,9 @@ class SimRobot(Node):
             self.stepper.step(tau)
         except PlantDiverged as exc:
             self.paused = True
-            self.get_logger().error(f"{exc}; paused (call ~/reset)")
+            self._diverged = str(exc)
+            self.get_logger().error(f"{exc}; stepping stopped, holding the last finite state at t = "
+                                    f"{self.stepper.t:g} s (call ~/reset)")
             return False
         self._tau_applied = applied
         if self.finished and not self._finished_logged:
@@ -174,6 +200,9 @@ class SimRobot(Node):
 
     def _publish_state(self) -> None:
         state = self.stepper.state
+        if not (np.all(np.isfinite(state.q)) and np.all(np.isfinite(state.dq))
+                and np.all(np.isfinite(self._tau_applied))):
+            return  # never a non-finite JointState (the stepper keeps the last finite state)
         stamp = Time(nanoseconds=round(state.t * 1e9)).to_msg()
         msg = JointState(name=self.joint_names, position=state.q.tolist(), velocity=state.dq.tolist(),
                          effort=self._tau_applied.tolist())
@@ -190,7 +219,7 @@ class SimRobot(Node):
         return self._cmd_sub.get_publisher_count() > 0 and self._state_pub.get_subscription_count() > 0
 
     def _watchdog(self) -> None:
-        if self.paused:
+        if self.paused or self._diverged:
             return
         if not self._started:
             if self._matched() and time.monotonic() >= self._restart_at:
@@ -207,7 +236,7 @@ class SimRobot(Node):
 
     def _advance(self) -> None:
         """Lockstep: step with the pending command and publish the next state."""
-        if self._pending is None or self.paused or self.finished:
+        if self._pending is None or self.paused or self.finished or self._diverged:
             return
         tau, self._pending = self._pending, None
         if self._step(tau):
@@ -226,7 +255,7 @@ class SimRobot(Node):
         return tau if timeout == 0.0 or time.monotonic() - received <= timeout else np.zeros(self.n)
 
     def _tick(self) -> None:
-        if self.paused or self.finished:
+        if self.paused or self.finished or self._diverged:
             return
         if self.params["real_time_factor"] != self._rtf:
             self._timer.timer_period_ns = round(self.stepper.dt / self.params["real_time_factor"] * 1e9)
@@ -247,10 +276,20 @@ class SimRobot(Node):
     # -- callbacks ----------------------------------------------------------------------------
     def _on_command(self, msg: Float64MultiArray) -> None:
         tau = np.asarray(msg.data, dtype=float)
-        if tau.shape != (self.n,) or not np.all(np.isfinite(tau)):
+        if tau.shape != (self.n,):
+            reason = f"wrong length: {tau.size} values, need {self.n} (order {self.joint_names})"
+        elif not np.all(np.isfinite(tau)):
+            reason = f"non-finite values {tau.tolist()}"
+        else:
+            reason = ""
+        if reason:
+            self._dropped += 1
+            self._drop_reason = reason
             self.get_logger().warn(
-                f"dropped a command with {tau.size} values (need {self.n} finite ones, order {self.joint_names})",
-                throttle_duration_sec=1.0)
+                f"dropped a command ({reason}); {self._dropped} dropped so far, the last valid command stays "
+                "in effect", throttle_duration_sec=1.0)
+            return
+        if self._diverged:
             return
         if not self.lockstep:
             self._latest = (tau, time.monotonic())
@@ -296,6 +335,10 @@ class SimRobot(Node):
         self._tau_applied = np.zeros(self.n)
         self._pending = None
         self._finished_logged = False
+        if self._diverged:  # the pause came from the divergence; its command must not be held
+            self._diverged = None
+            self.paused = False
+            self._latest = (np.zeros(self.n), -math.inf)
         if self.lockstep:  # restart after a quiet time: a command in flight must not count for t = 0
             self._started = self._waiting = False
             self._restart_at = time.monotonic() + RESET_QUIET
@@ -305,6 +348,33 @@ class SimRobot(Node):
         response.success = True
         response.message = f"reset to t = 0, q = {self.stepper.state.q.tolist()}"
         return response
+
+    def _publish_diagnostics(self) -> None:
+        status = DiagnosticStatus(name=f"{self.get_name()}: plant", hardware_id=self.robot.label)
+        new_drops = self._dropped - self._dropped_reported
+        self._dropped_reported = self._dropped
+        _, received = self._latest
+        timeout = self.params["command_timeout"]
+        if self._diverged:
+            status.level, status.message = DiagnosticStatus.ERROR, f"{self._diverged}: stepping stopped (~/reset)"
+        elif new_drops:
+            status.level = DiagnosticStatus.WARN
+            status.message = f"{new_drops} bad command(s) dropped in the last second: {self._drop_reason}"
+        elif (not self.lockstep and not self.paused and not self.finished and timeout > 0.0
+              and time.monotonic() - received > timeout):
+            status.level, status.message = DiagnosticStatus.WARN, "command timeout: zero effort applied"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "paused" if self.paused else "running"
+        status.values = [
+            KeyValue(key="t", value=f"{self.stepper.t:.9g}"),
+            KeyValue(key="mode", value="lockstep" if self.lockstep else "realtime"),
+            KeyValue(key="commands_dropped", value=str(self._dropped)),
+            KeyValue(key="last_drop_reason", value=self._drop_reason),
+            KeyValue(key="diverged", value=self._diverged or ""),
+        ]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(array)
 
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         self.paused = bool(request.data)
