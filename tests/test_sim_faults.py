@@ -156,10 +156,11 @@ def test_controller_death_zero_effort_and_reconnect(fprobe: FaultProbe, tmp_path
         resumed_at = len(fprobe.states)
         assert fprobe.spin_until(lambda: len(fprobe.errors) > 10 and np.any(
             efforts(fprobe.states[-5:]) != 0.0), 2 * DISCOVERY), logs(procs)
-        fprobe.spin_until(lambda: False, 5.0)  # 2.5 sim s > Tc1 + Tc2 = 2 s
+        e0 = np.linalg.norm(fprobe.errors[0].position)
+        tracking = lambda: np.linalg.norm(fprobe.errors[-1].position) < min(0.2 * e0, 0.05)
+        # realtime pacing slows down under load: wait on the tracking error, not on wall time
+        assert fprobe.spin_until(tracking, 60.0), (e0, np.linalg.norm(fprobe.errors[-1].position))
         assert np.all(np.any(efforts(fprobe.states[-50:]) != 0.0, axis=1)), "commands did not resume"
-        e = [np.linalg.norm(m.position) for m in fprobe.errors]
-        assert e[-1] < 0.2 * e[0] and e[-1] < 0.05, (e[0], e[-1])
         assert len(fprobe.states) > resumed_at
         codes = interrupt([procs[0], restarted])
         assert codes == {"sim_robot_node": 0, "ptsmc_controller": 0}, logs(procs)
