@@ -142,11 +142,14 @@ def test_stale_state_sends_the_safe_output_periodically_and_recovers(
                     "gravity": np.clip(nominal.gravity(np.array(q)), -np.array(limit), limit)}[stale_output]
         for tau in stale:
             np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
-        # valid states resume control by themselves
+        # valid states resume control by themselves (a periodic stale command may still be in
+        # flight when the state goes out: wait for the controller's answer among what follows)
         q2 = [0.41, -0.19]
-        tau1 = probe.command_for(joint_state(0.251, JOINTS, q2, dq))
-        np.testing.assert_allclose(tau1, controller.update(0.251, np.array(q2), np.array(dq), ref(0.251)),
-                                   rtol=1e-12, atol=1e-12)
+        expected1 = controller.update(0.251, np.array(q2), np.array(dq), ref(0.251))
+        m = len(probe.commands)
+        probe.state_pub.publish(joint_state(0.251, JOINTS, q2, dq))
+        assert probe.spin_until(lambda: any(np.allclose(c, expected1, rtol=1e-12, atol=1e-12)
+                                            for c in probe.commands[m:]), 5.0), probe.commands[m:]
         # keep the states flowing (state_timeout = 0.3 s): the diagnostics leave ERROR
         start = len(probe.diagnostics)
         for k in range(60):
