@@ -3,6 +3,8 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+# compile the numba kernels once (~10 s after an install or a kernel edit; < 1 s when cached)
+WARM   := $(PY) -c "from ptsmc_core.jit import warm_up; print(f'numba kernels ready in {warm_up():.1f} s')"
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
@@ -17,9 +19,11 @@ install: $(STAMP)
 
 # the closed loop over ROS 2 (lockstep Example 4): metrics, rosbag2 bag, plots
 demo: $(STAMP)
+	$(WARM)
 	$(VENV)/bin/ptsmc demo --scenario example4 --out out/demo
 
 test: $(STAMP)
+	$(WARM)
 	$(PY) -m pytest -q -n 2 --dist loadfile
 
 # every example, figure and table of the paper
@@ -29,6 +33,7 @@ reproduce: $(STAMP)
 # benchmarks: one summary line each, "bench NAME: VALUE UNIT; ratio R vs COMPARISON"
 bench: $(STAMP)
 	$(PY) -m pip install -q -e '.[test,dist]'
+	$(WARM)
 	$(PY) benchmarks/run_all.py
 
 clean:

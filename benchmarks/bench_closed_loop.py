@@ -69,6 +69,8 @@ def solve_ivp_run(t_end: float) -> tuple[float, dict]:
 def run(rounds: int = 3, horizon: float = 1.0, t_full: float = T_END) -> dict:
     lib, ivp = [], []
     info = {}
+    library_run(0.01)  # warm-up: numba kernels load from the cache (or compile) here, not in a timing
+    solve_ivp_run(0.01)
     for r in range(rounds):  # alternate the order
         for name in (("lib", "ivp") if r % 2 == 0 else ("ivp", "lib")):
             wall, meta = (library_run if name == "lib" else solve_ivp_run)(horizon)

@@ -13,9 +13,11 @@ and |x1| at ``params.x1_max`` (the value past which s_a leaves double range).
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+
+from .jit import jitable
 
 #: Cap on |η| (eq. 15's reaching term); far beyond any actuator.
 ETA_MAX = 1e150
@@ -95,7 +97,7 @@ class LawConstants:
 
     __slots__ = ("params", "c1", "alpha1", "beta1", "p1", "q1", "x1_max", "abar_gain", "abar_alpha",
                  "abar_p", "abar_beta", "abar_q", "log_eta0", "exp_gain", "exp_pow", "eta_pow", "s0",
-                 "smooth_switch")
+                 "smooth_switch", "vector")
 
     def __init__(self, prm) -> None:
         self.params = prm
@@ -114,6 +116,39 @@ class LawConstants:
         self.eta_pow = 2.0 * bq - 3.0
         self.s0 = prm.s0
         self.smooth_switch = prm.s0 > 0.0 and prm.boundary_layer == "both"
+        #: the same constants as one float array, in LawTuple's field order (kernel argument)
+        self.vector = np.array([float(getattr(self, name)) for name in LawTuple._fields])
+        self.vector.flags.writeable = False
+
+
+class LawTuple(NamedTuple):
+    """LawConstants' numbers as a named tuple: what compiled kernels pass to :func:`_law`
+    (built there from ``LawConstants.vector`` by :func:`law_tuple`)."""
+
+    c1: float
+    alpha1: float
+    beta1: float
+    p1: float
+    q1: float
+    x1_max: float
+    abar_gain: float
+    abar_alpha: float
+    abar_p: float
+    abar_beta: float
+    abar_q: float
+    log_eta0: float
+    exp_gain: float
+    exp_pow: float
+    eta_pow: float
+    s0: float
+    smooth_switch: bool
+
+
+@jitable
+def law_tuple(v) -> LawTuple:
+    """``LawConstants.vector`` back to a LawTuple (inside a kernel)."""
+    return LawTuple(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11], v[12],
+                    v[13], v[14], v[15], v[16] != 0.0)
 
 
 _CONSTANTS: dict[int, LawConstants] = {}
@@ -142,6 +177,7 @@ def eta(s: Any, params, *, boundary_layer: bool = True) -> Any:
         return _eta(_ArrayOps, np.asarray(s, dtype=float), law_constants(params), boundary_layer)[0]
 
 
+@jitable
 def _log_eta(ops, log_s, abs_s, c: LawConstants, boundary_layer: bool):
     """log|η| from log|s| (and |s| for the boundary layer)."""
     log_eta = c.log_eta0 + c.exp_gain * ops.exp(c.exp_pow * log_s) + c.eta_pow * log_s
@@ -150,6 +186,7 @@ def _log_eta(ops, log_s, abs_s, c: LawConstants, boundary_layer: bool):
     return log_eta
 
 
+@jitable
 def _eta(ops, s, c: LawConstants, boundary_layer: bool):
     """(η, saturated); ``ops`` is _ScalarOps or _ArrayOps."""
     abs_s = abs(s)
@@ -163,6 +200,7 @@ def log_abs_eta(log_s: float, params, *, boundary_layer: bool = True) -> float:
     return _log_eta(_ScalarOps, log_s, math.exp(log_s), law_constants(params), boundary_layer)
 
 
+@jitable
 def _law(ops, x1, x2, kk, c: LawConstants):
     """Eq. (13)-(15) for either backend (``ops``: _ScalarOps for Python
     floats, _ArrayOps for arrays; ``c``: the params' LawConstants); returns

@@ -32,6 +32,18 @@ class Term(ABC):
     def __call__(self, t: float) -> np.ndarray:
         """τ_d at time t."""
 
+    def values(self, t: float) -> list[float]:
+        """τ_d at time t as Python floats (terms override it with a float path:
+        cheaper than numpy on a few joints, and what :class:`Sum` adds up)."""
+        return self(t).tolist()
+
+    def sine_table(self) -> np.ndarray | None:
+        """When τ_d is a sum of sines: an (m, 4, n) array of (offset, amplitude, omega,
+        phase) rows, one per sine in summation order, from which compiled code evaluates
+        τ_d(t) = Σ_k offset_k + amplitude_k sin(omega_k t + phase_k) exactly as
+        :meth:`__call__` does; None otherwise."""
+        return None
+
     def __add__(self, other: Disturbance) -> "Sum":
         return Sum(self, other)
 
@@ -51,6 +63,9 @@ class Zero(Term):
     def __call__(self, t: float) -> np.ndarray:
         return self._zeros
 
+    def sine_table(self) -> np.ndarray:
+        return np.zeros((0, 4, self._zeros.size))
+
 
 class Sine(Term):
     """offset + amplitude sin(omega t + phase), elementwise (broadcast)."""
@@ -60,8 +75,17 @@ class Sine(Term):
             a.copy() for a in np.broadcast_arrays(_vec(amplitude), _vec(omega), _vec(phase), _vec(offset))
         )
 
+        self._rows = list(zip(self.offset.tolist(), self.amplitude.tolist(), self.omega.tolist(), self.phase.tolist()))
+
+    def values(self, t: float) -> list[float]:
+        sin = math.sin
+        return [o + a * sin(w * t + p) for o, a, w, p in self._rows]
+
     def __call__(self, t: float) -> np.ndarray:
-        return self.offset + self.amplitude * np.sin(self.omega * t + self.phase)
+        return np.array(self.values(t))
+
+    def sine_table(self) -> np.ndarray:
+        return np.array([[self.offset, self.amplitude, self.omega, self.phase]])
 
 
 class Step(Term):
@@ -133,7 +157,23 @@ class Sum(Term):
             raise ValueError("Sum needs at least one term")
         self.terms = tuple(flat)
 
+        self._floats = all(isinstance(term, Term) for term in self.terms)
+
+    def values(self, t: float) -> list[float]:
+        return self(t).tolist()
+
+    def sine_table(self) -> np.ndarray | None:
+        tables = [term.sine_table() if isinstance(term, Term) else None for term in self.terms]
+        if any(tab is None for tab in tables) or len({tab.shape[2] for tab in tables}) != 1:
+            return None
+        return np.concatenate(tables)
+
     def __call__(self, t: float) -> np.ndarray:
+        if self._floats:  # add Python floats when the terms have equal lengths
+            parts = [term.values(t) for term in self.terms]
+            n = len(parts[0])
+            if all(len(p) == n for p in parts):
+                return np.array([sum(col) for col in zip(*parts)])
         total = self.terms[0](t)
         for term in self.terms[1:]:
             total = total + term(t)

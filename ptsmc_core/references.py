@@ -12,6 +12,7 @@ from typing import Any, Callable, Protocol, Sequence
 import numpy as np
 from scipy.interpolate import BPoly, CubicHermiteSpline, CubicSpline
 
+from .jit import njit
 from .robot_control.base import RefSample
 
 ArrayLike = Sequence[float] | np.ndarray | float
@@ -57,10 +58,33 @@ class ExponentialReference:
                 f"({self.offset.size}, {self.rates.size})"
             )
 
+        rates = self.rates
+        self._neg_rates = -rates
+        self._c1 = -rates * self.coeffs  # dq_d coefficients
+        self._c2 = rates * rates * self.coeffs  # ddq_d coefficients
+
     def __call__(self, t: float) -> RefSample:
-        ex = np.exp(-self.rates * t)
-        c = self.coeffs
-        return RefSample(self.offset + c @ ex, c @ (-self.rates * ex), c @ (self.rates**2 * ex))
+        out = np.empty((3, self.offset.size))
+        _exponential(float(t), self.offset, self.coeffs, self._c1, self._c2, self._neg_rates, out)
+        return RefSample(out[0], out[1], out[2])
+
+
+@njit
+def _exponential(t, offset, c0, c1, c2, neg_rates, out):
+    """q = offset + Σ_j c0_ij e^(-r_j t), dq = Σ_j c1_ij e^(-r_j t), ddq = Σ_j c2_ij e^(-r_j t)."""
+    m = neg_rates.shape[0]
+    ex = np.empty(m)
+    for j in range(m):
+        ex[j] = math.exp(neg_rates[j] * t)
+    for i in range(offset.shape[0]):
+        q = dq = ddq = 0.0
+        for j in range(m):
+            q += c0[i, j] * ex[j]
+            dq += c1[i, j] * ex[j]
+            ddq += c2[i, j] * ex[j]
+        out[0, i] = offset[i] + q
+        out[1, i] = dq
+        out[2, i] = ddq
 
 
 class SinusoidReference:

@@ -9,7 +9,7 @@ inside the ROS controller node.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Protocol, Sequence
+from typing import TYPE_CHECKING, NamedTuple, Protocol, Sequence
 
 import numpy as np
 
@@ -21,9 +21,9 @@ if TYPE_CHECKING:
 ArrayLike = Sequence[float] | np.ndarray
 
 
-@dataclass(frozen=True)
-class RefSample:
-    """Desired joint position, velocity and acceleration at one instant."""
+class RefSample(NamedTuple):
+    """Desired joint position, velocity and acceleration at one instant (a named
+    tuple: built once per control period, so construction cost matters)."""
 
     q: np.ndarray
     dq: np.ndarray

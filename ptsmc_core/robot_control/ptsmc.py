@@ -15,28 +15,23 @@ import math
 
 import numpy as np
 
-from ..control_law import _law, _ScalarOps, control_law, law_constants
+from ..control_law import law_constants
 from ..params import PTSMCParams
 from ..robots import RobotModel
+from ._kernels import ACC, B_HAT, E1, E2, K, S, S_A, U, theorem2_joints, theorem3_joints
 from .base import ArrayLike, NominalModelController, RefSample
 from .schema import per_joint
 
-#: Up to this many joints the update runs joint by joint on Python floats (the
-#: law's scalar fast path, no temporary arrays); beyond, on numpy arrays.
-_SCALAR_MAX_JOINTS = 8
-
-
-def _joint_law(e1: np.ndarray, e2: np.ndarray, params: PTSMCParams, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
-    """:func:`control_law` on arrays (the path for many joints): (u, s, s_a, any cap active)."""
-    out = control_law(e1, e2, params, k)
-    return out[0], out[1], out[2], bool(out.saturated.any())
-
-
-def _floats(x, n: int) -> list[float]:
-    """``x`` (an (n,) array, or anything that broadcasts to n values) as n Python floats."""
-    if type(x) is np.ndarray and x.shape == (n,):
-        return x.tolist()
-    return np.broadcast_to(np.asarray(x, dtype=float), (n,)).tolist()
+def _stack(q: np.ndarray, dq: np.ndarray, ref: RefSample, n: int) -> np.ndarray:
+    """The kernels' ``x``: rows q, dq, q_d, dq_d, ddq_d as one (5, n) float array
+    (reference entries may be scalars or anything that broadcasts to n values)."""
+    try:
+        x = np.array((q, dq, ref.q, ref.dq, ref.ddq), dtype=float)
+        if x.shape == (5, n):
+            return x
+    except ValueError:  # ragged: a reference entry is a scalar
+        pass
+    return np.array([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in (q, dq, ref.q, ref.dq, ref.ddq)])
 
 
 class PTSMCController(NominalModelController):
@@ -58,6 +53,8 @@ class PTSMCController(NominalModelController):
         super().__init__(nominal, effort_limit)
         self.params = params
         self.set_params(b0=b0, b1=b1, b2=b2)
+        # compile (or load from numba's cache) now, not at the first real-time update
+        theorem2_joints(np.zeros((5, self.n)), self._gains, law_constants(params).vector, np.empty((7, self.n)))
 
     def set_params(
         self,
@@ -73,6 +70,7 @@ class PTSMCController(NominalModelController):
         if params is not None:
             self.params = params
         self.__dict__.update(bounds)
+        self._gains = np.array((self.b0, self.b1, self.b2))  # the kernel's (3, n) gains
 
     def reset(self) -> None:
         self._last = None
@@ -80,31 +78,11 @@ class PTSMCController(NominalModelController):
     def update(self, t: float, q: np.ndarray, dq: np.ndarray, ref: RefSample) -> np.ndarray:
         q = np.asarray(q, dtype=float)
         dq = np.asarray(dq, dtype=float)
-        n = self.n
-        if n > _SCALAR_MAX_JOINTS:
-            e1 = q - ref.q
-            e2 = dq - ref.dq
-            k = self.b0 + self.b1 * np.abs(q) + self.b2 * (dq * dq)  # (24)
-            u, s, s_a, saturated = _joint_law(e1, e2, self.params, k)  # (25)-(26)
-            acc = u + ref.ddq
-        else:  # the same arithmetic joint by joint on floats
-            c = law_constants(self.params)
-            rows = []
-            saturated = False
-            for qi, dqi, qd, dqd, ddqd, b0, b1, b2 in zip(
-                q.tolist(), dq.tolist(), _floats(ref.q, n), _floats(ref.dq, n), _floats(ref.ddq, n),
-                _floats(self.b0, n), _floats(self.b1, n), _floats(self.b2, n),
-            ):
-                e1i = qi - qd
-                e2i = dqi - dqd
-                ki = b0 + b1 * abs(qi) + b2 * (dqi * dqi)  # (24)
-                ui, si, s_ai, sat = _law(_ScalarOps, e1i, e2i, ki, c)  # (25)-(26)
-                saturated |= sat
-                rows.append((e1i, e2i, ki, ui, si, s_ai, ui + ddqd))
-            cols = np.array(rows).T  # one allocation for all per-joint outputs
-            e1, e2, k, u, s, s_a, acc = cols[0], cols[1], cols[2], cols[3], cols[4], cols[5], cols[6]
-        tau = self._torque(q, dq, acc)  # (26)
-        return self._finish(tau, e1, e2, {"s": s, "s_a": s_a, "k": k, "u": u}, saturated)
+        out = np.empty((7, self.n))
+        saturated = theorem2_joints(_stack(q, dq, ref, self.n), self._gains, law_constants(self.params).vector, out)
+        tau = self._torque(q, dq, out[ACC])  # (26)
+        signals = {"s": out[S], "s_a": out[S_A], "k": out[K], "u": out[U]}
+        return self._finish(tau, out[E1], out[E2], signals, saturated)
 
 
 class AdaptivePTSMCController(NominalModelController):
@@ -149,6 +127,9 @@ class AdaptivePTSMCController(NominalModelController):
             leakage=leakage, b_hat_max=b_hat_max,
         )
         self.reset()
+        # compile (or load from numba's cache) now, not at the first real-time update
+        theorem3_joints(np.zeros((5, self.n)), self._b_hat, self._init, np.zeros_like(self._init), self._par,
+                        law_constants(params).vector, np.empty((10, self.n)))
 
     def set_params(
         self,
@@ -187,20 +168,18 @@ class AdaptivePTSMCController(NominalModelController):
             self.params = params
         self.__dict__.update(new)
         self._init = init
+        # the kernel's par: dt (set per update), the rates, the guard, leakage, projection
+        self._par = np.array([0.0, self.lambda0, self.lambda1, self.lambda2, self.sqrt_sa_min,
+                              self.leakage, self.b_hat_max])
 
     def reset(self) -> None:
         """Estimates back to b*_hat_init; forget the time of the last update."""
-        self._set_b_hat(self._init.copy())
+        b_hat = self._init.copy()
+        b_hat.flags.writeable = False
+        self._b_hat = b_hat
         self._rate = np.zeros_like(self._init)
         self._t_prev: float | None = None
         self._last = None
-
-    def _set_b_hat(self, b_hat: np.ndarray, as_list: list[float] | None = None) -> None:
-        """Install new (3, n) estimates: a new read-only array each time, so
-        earlier ``last.signals`` stay valid; also kept as floats (scalar path)."""
-        b_hat.flags.writeable = False
-        self._b_hat = b_hat
-        self._b_list = b_hat.ravel().tolist() if as_list is None else as_list
 
     @property
     def b0_hat(self) -> np.ndarray:
@@ -214,69 +193,23 @@ class AdaptivePTSMCController(NominalModelController):
     def b2_hat(self) -> np.ndarray:
         return self._b_hat[2]
 
-    def _integrate(self, t: float) -> None:
+    def _elapsed(self, t: float) -> float:
+        """Time since the previous update (0 for the first one and for a step backwards)."""
         dt = 0.0 if self._t_prev is None else max(t - self._t_prev, 0.0)
         self._t_prev = t
-        if dt == 0.0:
-            return
-        rate = self._rate
-        if type(rate) is list and self.leakage == 0.0 and self.b_hat_max == math.inf:
-            # the default laws on floats (scalar path); same arithmetic as below
-            b = [b + dt * r for b, r in zip(self._b_list, rate)]  # forward Euler of (28)
-            b_hat = np.array(b)
-            b_hat.shape = self._init.shape
-            self._set_b_hat(b_hat, b)
-            return
-        b_hat = self._b_hat + dt * np.reshape(rate, self._init.shape)  # forward Euler of (28)
-        if self.leakage > 0.0:
-            b_hat -= (1.0 - math.exp(-self.leakage * dt)) * (self._b_hat - self._init)
-        if self.b_hat_max < math.inf:
-            np.clip(b_hat, 0.0, self.b_hat_max, out=b_hat)
-        self._set_b_hat(b_hat)
+        return dt
 
     def update(self, t: float, q: np.ndarray, dq: np.ndarray, ref: RefSample) -> np.ndarray:
-        self._integrate(float(t))
+        par = self._par
+        par[0] = self._elapsed(float(t))
         q = np.asarray(q, dtype=float)
         dq = np.asarray(dq, dtype=float)
-        n = self.n
-        b_hat = self._b_hat
-        b0h, b1h, b2h = b_hat[0], b_hat[1], b_hat[2]
-        lambda0, lambda1, lambda2, sqrt_sa_min = self.lambda0, self.lambda1, self.lambda2, self.sqrt_sa_min
-        if n > _SCALAR_MAX_JOINTS:
-            e1 = q - ref.q
-            e2 = dq - ref.dq
-            abs_q = np.abs(q)
-            dq2 = dq * dq
-            k = b0h + b1h * abs_q + b2h * dq2  # (27)
-            u, s, s_a, saturated = _joint_law(e1, e2, self.params, k)
-            w = np.abs(s) * (1.0 + np.abs(e2) / np.maximum(np.sqrt(np.abs(s_a)), sqrt_sa_min))  # (28), guarded
-            self._rate = np.stack((lambda0 * w, lambda1 * w * abs_q, lambda2 * w * dq2))
-            acc = u + ref.ddq
-        else:  # the same arithmetic joint by joint on floats
-            c = law_constants(self.params)
-            b = self._b_list
-            rows = []
-            r0, r1, r2 = [], [], []
-            saturated = False
-            for qi, dqi, qd, dqd, ddqd, b0, b1, b2 in zip(
-                q.tolist(), dq.tolist(), _floats(ref.q, n), _floats(ref.dq, n), _floats(ref.ddq, n),
-                b[:n], b[n:2 * n], b[2 * n:],
-            ):
-                e1i = qi - qd
-                e2i = dqi - dqd
-                abs_qi = abs(qi)
-                dq2i = dqi * dqi
-                ki = b0 + b1 * abs_qi + b2 * dq2i  # (27)
-                ui, si, s_ai, sat = _law(_ScalarOps, e1i, e2i, ki, c)
-                saturated |= sat
-                wi = abs(si) * (1.0 + abs(e2i) / max(math.sqrt(abs(s_ai)), sqrt_sa_min))  # (28), guarded
-                r0.append(lambda0 * wi)
-                r1.append(lambda1 * wi * abs_qi)
-                r2.append(lambda2 * wi * dq2i)
-                rows.append((e1i, e2i, ki, ui, si, s_ai, ui + ddqd))
-            self._rate = r0 + r1 + r2  # the (3, n) rates, flattened
-            cols = np.array(rows).T  # one allocation for all per-joint outputs
-            e1, e2, k, u, s, s_a, acc = cols[0], cols[1], cols[2], cols[3], cols[4], cols[5], cols[6]
-        tau = self._torque(q, dq, acc)  # (27)
-        signals = {"s": s, "s_a": s_a, "k": k, "u": u, "b0_hat": b0h, "b1_hat": b1h, "b2_hat": b2h}
-        return self._finish(tau, e1, e2, signals, saturated)
+        out = np.empty((10, self.n))
+        saturated = theorem3_joints(_stack(q, dq, ref, self.n), self._b_hat, self._init, self._rate, par,
+                                    law_constants(self.params).vector, out)
+        out.flags.writeable = False  # the new estimates (rows B_HAT..) stay valid in ``last``
+        b_hat = self._b_hat = out[B_HAT:]
+        tau = self._torque(q, dq, out[ACC])  # (27)
+        signals = {"s": out[S], "s_a": out[S_A], "k": out[K], "u": out[U],
+                   "b0_hat": b_hat[0], "b1_hat": b_hat[1], "b2_hat": b_hat[2]}
+        return self._finish(tau, out[E1], out[E2], signals, saturated)

@@ -30,6 +30,7 @@ import numpy as np
 
 from ..robot_control.base import RefSample
 from ..robots.model import RobotModel
+from .compiled_plant import CompiledTree, UnsupportedModel, sine_values
 
 Disturbance = Callable[[float], Any]
 
@@ -101,12 +102,54 @@ def plant_step(
     non-finite. The returned time is ``state.t + dt``.
     """
     dist = _disturbance_fn(disturbance, plant.nv)
-    return _plant_step(plant.forward_dynamics, state, np.asarray(tau, dtype=float), float(dt), dist, int(n_sub))
+    rk4 = _integrator(plant, "auto")
+    return _plant_step(rk4, state, np.asarray(tau, dtype=float), float(dt), dist, int(n_sub))
 
 
-#: Up to this many joints the RK4 arithmetic runs on Python floats (cheaper than numpy's
-#: per-call overhead on tiny arrays); the formulas below are the same, term for term.
-_FLOAT_MAX_JOINTS = 8
+ENGINES = ("auto", "compiled", "pinocchio")
+
+
+def _integrator(plant: RobotModel, engine: str):
+    """The RK4 integrator ``rk4(t0, q, v, tau, h, dist, n_sub) -> (q, v)`` for ``engine``:
+    "compiled" (:mod:`.compiled_plant`, ABA and RK4 in one numba call), "pinocchio"
+    (:func:`_rk4_arrays` around ``pinocchio.aba``), "auto" (compiled when the model is
+    supported, else pinocchio)."""
+    if engine not in ENGINES:
+        raise ValueError(f"engine = {engine!r} must be one of {', '.join(ENGINES)}")
+    if engine != "pinocchio":
+        try:
+            tree = CompiledTree(plant.model)
+        except UnsupportedModel:
+            if engine == "compiled":
+                raise
+        else:
+            def compiled(t0, q, v, tau, h, dist, n_sub, sines=None):
+                if sines is not None or dist is None:  # evaluated inside the compiled step
+                    return tree.rk4(q, v, tau, h, n_sub, t0, sines=sines)
+                return tree.rk4(q, v, tau, h, n_sub, t0, d=_stage_disturbances(dist, t0, h, n_sub, q.shape[0]))
+
+            compiled.engine = "compiled"
+            return compiled
+    fd = plant.forward_dynamics_fn()
+
+    def interpreted(t0, q, v, tau, h, dist, n_sub, sines=None):
+        return _rk4_arrays(fd, t0, q, v, tau, h, dist, n_sub)
+
+    interpreted.engine = "pinocchio"
+    return interpreted
+
+
+def _stage_disturbances(dist, t0: float, h: float, n_sub: int, nv: int) -> np.ndarray:
+    """The disturbance at the RK stage times of ``n_sub`` sub-steps, as :func:`_rk4_arrays`
+    evaluates it: rows t0, then t + h/2 and t + h of each sub-step (t = t0 + j h)."""
+    half = 0.5 * h
+    d = np.empty((2 * n_sub + 1, nv))
+    d[0] = dist(t0)
+    for j in range(n_sub):
+        t = t0 + j * h
+        d[2 * j + 1] = dist(t + half)
+        d[2 * j + 2] = dist(t + h)
+    return d
 
 
 def _all_finite(x: np.ndarray) -> bool:
@@ -166,44 +209,10 @@ def _rk4_arrays(fd, t0: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h:
     return q, v
 
 
-def _rk4_floats(fd, t0: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, dist, n_sub: int):
-    """:func:`_rk4_arrays` element by element on Python floats (bit-identical results)."""
-    half = 0.5 * h
-    sixth = h / 6.0
-    array = np.array
-    qs, vs = q.tolist(), v.tolist()
-    d_end = None
-    for j in range(n_sub):
-        t = t0 + j * h
-        if dist is None:
-            u1 = u2 = u4 = tau
-        else:
-            u1 = tau + (dist(t) if d_end is None else d_end)
-            u2 = tau + dist(t + half)
-            d_end = dist(t + h)
-            u4 = tau + d_end
-        a1 = fd(q, v, u1).tolist()
-        q2 = [x + half * y for x, y in zip(qs, vs)]
-        v2 = [x + half * y for x, y in zip(vs, a1)]
-        a2 = fd(array(q2), array(v2), u2).tolist()
-        q3 = [x + half * y for x, y in zip(qs, v2)]
-        v3 = [x + half * y for x, y in zip(vs, a2)]
-        a3 = fd(array(q3), array(v3), u2).tolist()
-        q4 = [x + h * y for x, y in zip(qs, v3)]
-        v4 = [x + h * y for x, y in zip(vs, a3)]
-        a4 = fd(array(q4), array(v4), u4).tolist()
-        qs = [x + sixth * (b + 2.0 * (c + d) + e) for x, b, c, d, e in zip(qs, vs, v2, v3, v4)]
-        vs = [x + sixth * (b + 2.0 * (c + d) + e) for x, b, c, d, e in zip(vs, a1, a2, a3, a4)]
-        q, v = array(qs), array(vs)
-    return q, v
-
-
-def _plant_step(fd, state: PlantState, tau: np.ndarray, dt: float, dist, n_sub: int) -> PlantState:
+def _plant_step(rk4, state: PlantState, tau: np.ndarray, dt: float, dist, n_sub: int, sines=None) -> PlantState:
     if n_sub < 1:
         raise ValueError(f"n_sub must be >= 1, got {n_sub}")
-    q, v = state.q, state.dq
-    rk4 = _rk4_floats if q.shape[0] <= _FLOAT_MAX_JOINTS else _rk4_arrays
-    q, v = rk4(fd, state.t, q, v, tau, dt / n_sub, dist, n_sub)
+    q, v = rk4(state.t, state.q, state.dq, tau, dt / n_sub, dist, n_sub, sines)
     if not (_all_finite(q) and _all_finite(v)):
         raise PlantDiverged(state.t, state, "non-finite joint position/velocity after the RK4 step")
     return PlantState(state.t + dt, q, v)
@@ -223,7 +232,9 @@ class PlantStepper:
 
     ``step(tau)`` clamps ``tau`` to ±effort_limit, holds it for ``dt`` (``n_sub`` RK4
     sub-steps) and returns the new state at ``t0 + k dt``. Shared by :func:`simulate_robot`
-    and the ROS sim node so both integrate identically.
+    and the ROS sim node so both integrate identically. ``engine`` picks the integrator:
+    "compiled" (ABA + RK4 in one numba call; equals ``pinocchio.aba`` to ~1e-15), "pinocchio"
+    (RK4 around ``pinocchio.aba``, the reference), "auto" (compiled when supported).
     """
 
     def __init__(
@@ -237,6 +248,7 @@ class PlantStepper:
         disturbance: Disturbance | None = None,
         effort_limit=None,
         t0: float = 0.0,
+        engine: str = "auto",
     ) -> None:
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be positive, got {dt!r}")
@@ -246,12 +258,11 @@ class PlantStepper:
         self.n_sub = int(n_sub)
         if self.n_sub < 1:
             raise ValueError(f"n_sub must be >= 1, got {n_sub}")
-        self.disturbance = disturbance
-        dist = _disturbance_fn(disturbance, self.nv)
-        self._dist = None if dist is None else _RecentValues(dist)
+        self.set_disturbance(disturbance)
         self.effort_limit = _as_limit(effort_limit, self.nv)
         self.t0 = float(t0)
-        self._fd = plant.forward_dynamics_fn()
+        self._rk4 = _integrator(plant, engine)
+        self.engine = self._rk4.engine  #: the integrator in use: "compiled" or "pinocchio"
         self.n_clamped = 0
         self.reset(q0, dq0)
 
@@ -267,8 +278,27 @@ class PlantStepper:
     def t(self) -> float:
         return self.state.t
 
+    def set_disturbance(self, disturbance: Disturbance | None) -> None:
+        """Replace the external torque tau_d(t) (None: none) from the next step on."""
+        self.disturbance = disturbance
+        dist = _disturbance_fn(disturbance, self.nv)
+        self._dist = None if dist is None else _RecentValues(dist)
+        table = getattr(disturbance, "sine_table", None)
+        table = table() if callable(table) else None
+        # a sum of sines is evaluated inside the compiled step (same arithmetic)
+        self._sines = table if table is not None and table.shape[2] == self.nv else None
+
     def disturbance_at(self, t: float) -> np.ndarray:
         return np.zeros(self.nv) if self._dist is None else self._dist(t)
+
+    def disturbance_values(self, times: np.ndarray) -> np.ndarray:
+        """tau_d at each of ``times`` as an (m, nv) array (compiled for a sum of sines)."""
+        times = np.asarray(times, dtype=float)
+        if self._dist is None:
+            return np.zeros((times.size, self.nv))
+        if self._sines is not None:
+            return sine_values(self._sines, times)
+        return np.array([self._dist(t) for t in times.tolist()], dtype=float).reshape(-1, self.nv)
 
     def clamp(self, tau) -> tuple[np.ndarray, bool]:
         """(tau clamped to ±effort_limit, whether the clamp was active)."""
@@ -292,7 +322,7 @@ class PlantStepper:
     def _advance(self, tau: np.ndarray, clamped: bool) -> PlantState:
         """:meth:`step` after the checks and the clamp (``tau``: the applied torque)."""
         self.n_clamped += clamped
-        new = _plant_step(self._fd, self.state, tau, self.dt, self._dist, self.n_sub)
+        new = _plant_step(self._rk4, self.state, tau, self.dt, self._dist, self.n_sub, self._sines)
         self.k += 1
         new.t = self.t0 + self.k * self.dt  # exact grid, no accumulated round-off
         self.state = new
@@ -504,6 +534,7 @@ def simulate_robot(
     on_diverge: str = "raise",
     metadata: dict[str, Any] | None = None,
     reset_controller: bool = True,
+    engine: str = "auto",
 ) -> RobotRun:
     """Run the closed loop on [0, t_end] and return the log.
 
@@ -513,7 +544,8 @@ def simulate_robot(
     unlimited) clamps the applied torque; clamped samples are flagged. Every ``log_every``-th
     control sample is logged (always including the last). ``progress(fraction)`` is called
     about 100 times. ``on_diverge``: "raise" (PlantDiverged) or "stop" (truncate, flag in
-    ``metadata["diverged"]``).
+    ``metadata["diverged"]``). ``engine``: the plant integrator (see :class:`PlantStepper`):
+    "auto" (compiled when the model allows), "compiled" or "pinocchio".
     """
     if on_diverge not in ("raise", "stop"):
         raise ValueError(f"on_diverge must be 'raise' or 'stop', got {on_diverge!r}")
@@ -532,7 +564,8 @@ def simulate_robot(
 
     nv = plant.nv
     stepper = PlantStepper(
-        plant, q0, dq0, dt=dt_control, n_sub=n_sub, disturbance=disturbance, effort_limit=effort_limit
+        plant, q0, dq0, dt=dt_control, n_sub=n_sub, disturbance=disturbance, effort_limit=effort_limit,
+        engine=engine,
     )
     if reset_controller and hasattr(controller, "reset"):
         controller.reset()
@@ -542,14 +575,10 @@ def simulate_robot(
     if log_idx[-1] != n_steps:
         log_idx.append(n_steps)
     n_log = len(log_idx)
-    def buf() -> np.ndarray:
-        return np.full((n_log, nv), np.nan)
-
-    T = np.empty(n_log)
-    Q, DQ, QD, DQD, DDQD, TAU, TAUC, DIST = (buf() for _ in range(8))
-    sig_bufs: dict[str, np.ndarray] = {name: buf() for name in CORE_SIGNALS}
-    CL = np.zeros(n_log, dtype=bool)
-    SAT = np.zeros(n_log, dtype=bool)
+    # one tuple per logged sample (t, q, dq, ref, tau_cmd, tau, clamped, saturated, signals),
+    # stacked into arrays after the loop: appending references is cheaper than copying rows
+    # (states, references and controller outputs are new arrays each step)
+    rows: list[tuple] = []
     next_log = 0
     progress_every = max(1, n_steps // 100)
 
@@ -568,30 +597,8 @@ def simulate_robot(
         sat = bool(getattr(last, "saturated", False)) if last is not None else False
         saturated_any += sat
         if next_log < n_log and log_idx[next_log] == k:
-            i = next_log
-            T[i] = t
-            Q[i] = state.q
-            DQ[i] = state.dq
-            QD[i] = ref.q
-            DQD[i] = ref.dq
-            DDQD[i] = ref.ddq
-            TAUC[i] = tau_cmd
-            TAU[i] = tau
-            CL[i] = clamped
-            SAT[i] = sat
-            if stepper._dist is not None:
-                DIST[i] = stepper._dist(t)
-            else:
-                DIST[i] = 0.0
-            if last is not None and last.signals:
-                for name, value in last.signals.items():
-                    arr = sig_bufs.get(name)
-                    if arr is None:
-                        v = np.asarray(value, dtype=float)
-                        if v.size not in (1, nv):
-                            continue
-                        arr = sig_bufs[name] = buf()
-                    arr[i] = value
+            rows.append((t, state.q, state.dq, ref, tau_cmd, tau, clamped, sat,
+                         last.signals if last is not None else None))
             next_log += 1
         if k >= n_steps:
             break
@@ -612,12 +619,16 @@ def simulate_robot(
     if progress is not None and diverged is None:
         progress(1.0)
 
-    n_used = next_log
-    cut = slice(0, n_used)
-    core = {name: sig_bufs.pop(name)[cut] for name in CORE_SIGNALS}
-    estimates = {name: arr[cut] for name, arr in sig_bufs.items() if name.endswith("_hat")}
-    others = {name: arr[cut] for name, arr in sig_bufs.items() if not name.endswith("_hat")}
-    Q, DQ, QD, DQD = Q[cut], DQ[cut], QD[cut], DQD[cut]
+    T = np.array([r[0] for r in rows], dtype=float)
+    Q, DQ, TAUC, TAU = (np.array([r[j] for r in rows], dtype=float).reshape(-1, nv) for j in (1, 2, 4, 5))
+    QD, DQD, DDQD = (_rows_of([r[3][j] for r in rows], nv) for j in range(3))
+    CL = np.array([r[6] for r in rows], dtype=bool)
+    SAT = np.array([r[7] for r in rows], dtype=bool)
+    DIST = stepper.disturbance_values(T)
+    signals = _stack_signals([r[8] for r in rows], nv)
+    core = {name: signals.pop(name) for name in CORE_SIGNALS}
+    estimates = {name: arr for name, arr in signals.items() if name.endswith("_hat")}
+    others = {name: arr for name, arr in signals.items() if not name.endswith("_hat")}
 
     meta: dict[str, Any] = {
         "controller": _controller_info(controller),
@@ -635,6 +646,7 @@ def simulate_robot(
         "n_clamped_steps": int(stepper.n_clamped),
         "n_saturated_steps": int(saturated_any),
         "integrator": "classical RK4, zero-order hold on tau, disturbance at RK stage times",
+        "engine": stepper.engine,
         "disturbance": None if disturbance is None else getattr(disturbance, "label", repr(disturbance)),
         "reference": getattr(reference, "label", repr(reference)),
         "wall_time_s": wall,
@@ -644,11 +656,48 @@ def simulate_robot(
     if metadata:
         meta.update(metadata)
     return RobotRun(
-        t=T[cut], q=Q, dq=DQ, q_d=QD, dq_d=DQD, ddq_d=DDQD[cut], e=Q - QD, de=DQ - DQD,
-        tau=TAU[cut], tau_cmd=TAUC[cut], s=core["s"], s_a=core["s_a"], k=core["k"],
-        disturbance=DIST[cut], clamped=CL[cut], saturated=SAT[cut],
+        t=T, q=Q, dq=DQ, q_d=QD, dq_d=DQD, ddq_d=DDQD, e=Q - QD, de=DQ - DQD,
+        tau=TAU, tau_cmd=TAUC, s=core["s"], s_a=core["s_a"], k=core["k"],
+        disturbance=DIST, clamped=CL, saturated=SAT,
         estimates=estimates, signals=others, metadata=meta,
     )
+
+
+def _rows_of(values: list[Any], nv: int) -> np.ndarray | None:
+    """Per-sample values (each nv long, or anything broadcasting to nv) as (m, nv) floats;
+    None when some value does not broadcast."""
+    try:
+        arr = np.array(values, dtype=float)
+        if arr.shape == (len(values), nv):
+            return arr
+    except ValueError:  # ragged: some values are scalars
+        pass
+    try:
+        return np.array([np.broadcast_to(np.asarray(v, dtype=float), (nv,)) for v in values]).reshape(-1, nv)
+    except ValueError:
+        return None
+
+
+def _stack_signals(per_sample: list[dict[str, Any] | None], nv: int) -> dict[str, np.ndarray]:
+    """The controllers' per-sample signal dicts as (n_samples, nv) arrays, NaN where a
+    sample lacks one; the core signals are always present; signals whose values do not
+    broadcast to nv are left out."""
+    names = list(CORE_SIGNALS)
+    for sig in per_sample:
+        if sig:
+            names.extend(name for name in sig if name not in names)
+    out: dict[str, np.ndarray] = {}
+    for name in names:
+        values = [None if sig is None else sig.get(name) for sig in per_sample]
+        present = [i for i, v in enumerate(values) if v is not None]
+        arr = np.full((len(values), nv), np.nan)
+        rows = _rows_of([values[i] for i in present], nv) if present else None
+        if rows is not None:
+            arr[present] = rows
+        elif present and name not in CORE_SIGNALS:
+            continue
+        out[name] = arr
+    return out
 
 
 def _nominal_info(controller) -> dict[str, Any] | None:
