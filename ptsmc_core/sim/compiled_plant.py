@@ -126,8 +126,8 @@ def _sines(table, t, tau, out):
 
 
 # workspace columns per joint (one preallocated float table: no allocation per call)
-_W_R, _W_P, _W_S, _W_V, _W_C, _W_IA, _W_PA, _W_U, _W_D, _W_UU, _W_A, _W_TMP, _WCOL = (
-    0, 9, 12, 18, 24, 30, 66, 72, 78, 79, 80, 86, 92)
+_W_R, _W_P, _W_S, _W_V, _W_C, _W_IA, _W_PA, _W_U, _W_D, _W_UU, _W_A, _W_TMP, _W_X, _W_T, _WCOL = (
+    0, 9, 12, 18, 24, 30, 66, 72, 78, 79, 80, 86, 92, 128, 164)
 
 
 @njit
@@ -292,7 +292,11 @@ def _cross_motion(wa, ca, wb, cb, scale_b, dst, dc):
 def _add_to_parent(wj, wp):
     """IA_parent += X^T Ia X, pA_parent += X^T pa, with X = [[R^T, -R^T[p]x], [0, R^T]]
     for joint j's (R, p); Ia in wj's IA, pa in wj's TMP."""
-    X = np.zeros((6, 6))
+    X = wj[_W_X:_W_X + 36].reshape((6, 6))
+    T = wj[_W_T:_W_T + 36].reshape((6, 6))  # Ia X
+    for r in range(3):
+        for k in range(3):
+            X[3 + r, k] = 0.0
     p0, p1, p2 = wj[_W_P], wj[_W_P + 1], wj[_W_P + 2]
     for r in range(3):
         for k in range(3):
@@ -304,7 +308,6 @@ def _add_to_parent(wj, wp):
         X[r, 3] = -(R1 * p2 - R2 * p1)
         X[r, 4] = -(R2 * p0 - R0 * p2)
         X[r, 5] = -(R0 * p1 - R1 * p0)
-    T = np.empty((6, 6))  # Ia X
     for r in range(6):
         for k in range(6):
             acc = 0.0
