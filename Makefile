@@ -8,7 +8,7 @@ WARM   := $(PY) -c "from ptsmc_core.jit import warm_up; print(f'numba kernels re
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: demo test install reproduce bench clean
+.PHONY: demo test soak install reproduce bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -25,6 +25,13 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(WARM)
 	$(PY) -m pytest -q -n 2 --dist loadfile
+
+# the soak run (deselected by make test): 60 s of sim time in lockstep at 1 kHz (Example 4), a live
+# parameter change every second; no missed step, bounded RSS, no warning (~1-2 min here).
+# PTSMC_SOAK_SECONDS=10 make soak: a short version
+soak: $(STAMP)
+	$(WARM)
+	$(PY) -m pytest -q -rP -m soak tests/test_soak.py
 
 # every example, figure and table of the paper
 reproduce: $(STAMP)

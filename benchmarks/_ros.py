@@ -3,9 +3,17 @@
 Processes get ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a private ``ROS_DOMAIN_ID``
 (from this process's pid, 0..101) and are killed (process group) in ``finally``.
 
-``python benchmarks/_ros.py run {sim|controller} {single|events} --ros-args ...`` runs the
-project's node class with the chosen executor (SingleThreadedExecutor, as the console scripts,
-or rclpy's experimental EventsExecutor) - the nodes themselves are not modified.
+``python benchmarks/_ros.py run {sim|controller} EXECUTOR [--code DIR] --ros-args ...`` runs the
+project's node with the chosen executor loop - the nodes themselves are not modified:
+
+- ``single``: the node's own ``main`` (``ptsmc_ros.parameters.run_node``: a
+  SingleThreadedExecutor ``spin_once(timeout_sec=0.1)`` loop), what the console scripts run;
+- ``spin``: a SingleThreadedExecutor's ``spin()`` (no timeout: no timer per wait);
+- ``events``: rclpy's experimental EventsExecutor in a ``spin_once`` loop (its ``spin()`` never
+  runs a Python callback in rclpy 7.1.6, see :func:`spin`).
+
+``--code DIR`` puts DIR first on ``sys.path``: its ``ptsmc_ros`` / ``sim_robot_node`` packages
+replace the working tree's (before/after comparisons of the nodes in one benchmark run).
 """
 from __future__ import annotations
 
@@ -20,6 +28,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 BIN = os.path.dirname(sys.executable)
 PARAMS = os.path.join(ROOT, "params", "example4.yaml")
+EXECUTORS = ("single", "spin", "events")
 
 
 def domain_id() -> int:
@@ -75,14 +84,14 @@ def processes(commands: list[list[str]], log_dir: str | None = None):
             f.close()
 
 
-def node_command(which: str, executor: str, extra: list[str]) -> list[str]:
+def node_command(which: str, executor: str, extra: list[str], code: str | None = None) -> list[str]:
     """The command line of the sim or controller node with ``executor``: the console script
-    for "single" (what users run), this module's runner for "events"."""
-    if executor == "single":
+    for "single" (what users run), this module's runner otherwise or with ``code``."""
+    if executor == "single" and code is None:
         script = "sim_robot_node" if which == "sim" else "ptsmc_controller"
         return [os.path.join(BIN, script), "--ros-args", "--params-file", PARAMS, *extra]
-    return [sys.executable, os.path.abspath(__file__), "run", which, executor, "--ros-args", "--params-file",
-            PARAMS, *extra]
+    return [sys.executable, os.path.abspath(__file__), "run", which, executor,
+            *(["--code", os.path.abspath(code)] if code else []), "--ros-args", "--params-file", PARAMS, *extra]
 
 
 def make_executor(kind: str):
@@ -96,34 +105,56 @@ def make_executor(kind: str):
 
 
 def spin(executor, kind: str) -> None:
-    """``executor.spin()``; for the EventsExecutor a ``spin_once`` loop: its ``spin()`` in
-    rclpy 7.1.6 (Jazzy) holds the GIL and never runs a Python callback (measured: a 10 ms
-    timer never fires, a subscription never receives)."""
+    """The executor loop of ``kind``. "single" is ``run_node``'s loop (``spin_once`` with a 0.1 s
+    timeout, so that a stop flag is checked); the EventsExecutor runs in the same loop: its
+    ``spin()`` in rclpy 7.1.6 (Jazzy) never runs a Python callback (measured: a 10 ms timer
+    never fires, a subscription never receives, and ``rclpy.shutdown()`` does not end it)."""
     import rclpy
 
-    if kind == "events":
+    if kind == "spin":
+        executor.spin()
+    else:
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+
+
+def _node_module(which: str):
+    if which == "sim":
+        import sim_robot_node.node as module
     else:
-        executor.spin()
+        import ptsmc_ros.controller_node as module
+    return module
 
 
 def _run_node(which: str, executor_kind: str, args: list[str]) -> None:
+    """As ``run_node``: SIGINT/SIGTERM only set a flag that the loop checks between callbacks
+    (rclpy's own handler shuts the context down under a running callback)."""
+    import threading
+
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
-    sys.path.insert(0, ROOT)
-    if which == "sim":
-        from sim_robot_node.node import SimRobot as cls
-    else:
-        from ptsmc_ros.controller_node import PTSMCControllerNode as cls
-    rclpy.init(args=args)
+    module = _node_module(which)
+    if executor_kind == "single":  # the console script's own loop
+        module.main(args)
+        return
+    cls = module.SimRobot if which == "sim" else module.PTSMCControllerNode
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = cls()
     executor = make_executor(executor_kind)
     executor.add_node(node)
     try:
-        spin(executor, executor_kind)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        if executor_kind == "spin":  # spin() cannot check the flag: a watcher shuts down
+            threading.Thread(target=lambda: (stop.wait(), rclpy.try_shutdown()), daemon=True).start()
+            executor.spin()
+        else:
+            while not stop.is_set() and rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+    except ExternalShutdownException:
         pass
     finally:
         executor.shutdown()
@@ -133,6 +164,11 @@ def _run_node(which: str, executor_kind: str, args: list[str]) -> None:
 
 if __name__ == "__main__":
     if len(sys.argv) >= 4 and sys.argv[1] == "run":
-        _run_node(sys.argv[2], sys.argv[3], sys.argv[4:])
+        argv = sys.argv[4:]
+        code = ROOT
+        if argv[:1] == ["--code"]:
+            code, argv = argv[1], argv[2:]
+        sys.path.insert(0, code)
+        _run_node(sys.argv[2], sys.argv[3], argv)
     else:
         raise SystemExit(__doc__)

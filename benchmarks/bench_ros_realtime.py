@@ -15,7 +15,10 @@ paired with its state exactly).
 
 The comparison (ratio) is p99 against the 1 ms control period.
 
-    python benchmarks/bench_ros_realtime.py [--seconds 8] [--warmup 2]
+``--code DIR`` runs the nodes with DIR's ``ptsmc_ros`` / ``sim_robot_node`` packages (a copy of an
+older tree, see ``_ros.py``) instead of the working tree's.
+
+    python benchmarks/bench_ros_realtime.py [--seconds 8] [--warmup 2] [--code DIR]
 """
 from __future__ import annotations
 
@@ -109,9 +112,9 @@ def analyse(states: dict[int, float], commands: dict[int, float], warmup: float)
             "states_per_wall_s": n / (states[stamps[-2]] - states[stamps[0]]) if n > 1 else float("nan")}
 
 
-def run(seconds: float = 8.0, warmup: float = 2.0, log_dir: str | None = None) -> dict:
+def run(seconds: float = 8.0, warmup: float = 2.0, log_dir: str | None = None, code: str | None = None) -> dict:
     extra = ["-p", "mode:=realtime", "-p", "real_time_factor:=1.0"]
-    cmds = [node_command("sim", "single", extra), node_command("controller", "single", [])]
+    cmds = [node_command("sim", "single", extra, code), node_command("controller", "single", [], code)]
     with processes(cmds, log_dir):
         states, commands, rates = observe(seconds, warmup)
     res = analyse(states, commands, warmup)
@@ -131,8 +134,9 @@ def main(argv=None) -> None:
     ap.add_argument("--seconds", type=float, default=8.0)
     ap.add_argument("--warmup", type=float, default=2.0)
     ap.add_argument("--log-dir", default=None)
+    ap.add_argument("--code", default=None, help="a tree whose ptsmc_ros / sim_robot_node to run")
     a = ap.parse_args(argv)
-    emit(run(a.seconds, a.warmup, a.log_dir))
+    emit(run(a.seconds, a.warmup, a.log_dir, a.code))
 
 
 if __name__ == "__main__":

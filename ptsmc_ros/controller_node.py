@@ -6,12 +6,13 @@ controller computes the torque for the message's stamp and publishes
 missing or duplicate joint name, position/velocity/effort arrays not one per name (an empty
 velocity included) or a non-finite controlled value is rejected: no command, counted
 (``rejected`` and ``last reject reason`` on /diagnostics), warned about at most once a second.
-Stamps drive the time: a repeated stamp is ignored (the simulator re-sends a state whose command
-it did not get); an earlier stamp (simulator reset) or one more than ``max_time_jump`` later is a
-time jump (``time_jumps``, ``last time jump``): ``on_time_jump`` = reset resets the controller,
-keep keeps its estimates; a step backwards also restarts the reference. Every command goes
-through one path: non-finite -> zero effort, then the clamp to ``effort_limit``; a non-finite
-torque also resets the controller (its estimates may be non-finite too).
+Stamps drive the time: a repeated stamp is ignored (``repeated_stamps``; the simulator re-sends
+a state whose command it did not get); an earlier stamp (simulator reset) or one more than
+``max_time_jump`` later is a time jump (``time_jumps``, ``last time jump``): ``on_time_jump`` =
+reset resets the controller, keep keeps its estimates; a step backwards also restarts the
+reference. Every command goes through one path: non-finite -> zero effort, then the clamp to
+``effort_limit``; a non-finite torque also resets the controller (its estimates may be
+non-finite too).
 
 Subscription QoS: reliable, depth 10, not REP 2003's best-effort depth 1. In lockstep every
 state must produce exactly one command: a best-effort drop would stall the loop until the
@@ -22,7 +23,14 @@ Monitoring (sensor_msgs/JointState, stamped with the state's stamp, named by ``j
 e1 = q - q_d, e2 = dq - dq_d; ``~/sliding_surface`` position/velocity = s, s_a;
 ``~/adaptive_gain`` position/velocity/effort = b0_hat, b1_hat, b2_hat (the fixed b0, b1, b2
 for the non-adaptive law); ``~/switching_gain`` position = k (k_hat); ``~/command`` effort = tau
-after the effort clamp. Fields a controller does not have stay empty. ``/diagnostics`` at 1 Hz.
+after the effort clamp. Fields a controller does not have stay empty. ``/diagnostics`` at 1 Hz
+(counters since start: ``updates`` = states computed, ``commands`` = messages on the command
+topic, stale commands included, ``repeated_stamps``, ``rejected``, ...).
+A monitor is built and published only while it has a subscriber (``get_subscription_count()``
+checked at every update: a publication nobody has matched reaches nobody, so an echo, a
+recorder or a test sees every message from its match on, as before). The monitor and
+/diagnostics publishers go without rclpy's default QoS-event handlers (see :func:`_NO_EVENTS`);
+the command topic and the subscriptions keep them.
 
 Reference: from parameters (``reference`` = paper_exponential | sine | hold) or from
 ``~/joint_trajectory`` (trajectory_msgs/JointTrajectory): every controlled joint named once
@@ -53,6 +61,7 @@ from typing import Any, Mapping, Sequence  # noqa: E402
 import numpy as np  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from rclpy.clock import Clock, ClockType  # noqa: E402
+from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.time import Time  # noqa: E402
@@ -75,6 +84,14 @@ STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: Monitoring and command topics: reliable with a deep history (recorders lose nothing).
 OUTPUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 MONITORS = ("reference", "error", "sliding_surface", "adaptive_gain", "switching_gain", "command")
+
+
+def _NO_EVENTS() -> PublisherEventCallbacks:
+    """No QoS-event handlers (rclpy's default: an "incompatible QoS" and an "incompatible type"
+    warning, two waitables that the executor re-adds to its wait set at every wake-up). For
+    output-only topics: a subscriber asking for incompatible QoS still gets its own warning."""
+    return PublisherEventCallbacks(use_default_callbacks=False)
+
 
 _REF = "reference"
 REFERENCE_FIELDS = [
@@ -185,14 +202,17 @@ class PTSMCControllerNode(Node):
         self._tau_last = np.zeros(self.n)  # the last command published (for stale_output = hold)
         self._reject_reason = ""
         self._jump_last = ""
-        self._stats = {"updates": 0, "rejected": 0, "saturated": 0, "clamped": 0, "nonfinite": 0,
-                       "time_jumps": 0, "stale_commands": 0}
+        self._stats = {"updates": 0, "commands": 0, "repeated_stamps": 0, "rejected": 0, "saturated": 0,
+                       "clamped": 0, "nonfinite": 0, "time_jumps": 0, "stale_commands": 0}
         self._rate_mark = (time.monotonic(), 0)
         self._rate = 0.0
 
         self._cmd_pub = self.create_publisher(Float64MultiArray, "/effort_controller/commands", OUTPUT_QOS)
-        self._monitors = {name: self.create_publisher(JointState, f"~/{name}", OUTPUT_QOS) for name in MONITORS}
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._cmd_msg = Float64MultiArray()  # reused: publish() serializes at the call
+        self._monitors = {name: self.create_publisher(JointState, f"~/{name}", OUTPUT_QOS, event_callbacks=_NO_EVENTS())
+                          for name in MONITORS}
+        self._monitor_msgs = {name: JointState(name=self.joints) for name in MONITORS}
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=_NO_EVENTS())
         self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
         self.create_subscription(JointTrajectory, "~/joint_trajectory", self._on_trajectory, STATE_QOS)
         self.create_service(Trigger, "~/reset_adaptation", self._on_reset_adaptation)
@@ -264,12 +284,14 @@ class PTSMCControllerNode(Node):
                                 else f"{len(msg.velocity)} velocities for {n_names} names")
         if len(msg.effort) not in (0, n_names):
             return self._reject(f"{len(msg.effort)} efforts for {n_names} names")
-        t = Time.from_msg(msg.header.stamp).nanoseconds * 1e-9
+        stamp = msg.header.stamp
+        t = (stamp.sec * 1_000_000_000 + stamp.nanosec) * 1e-9  # = Time.from_msg(stamp).nanoseconds * 1e-9
         if t == self._t_last:
+            self._stats["repeated_stamps"] += 1
             return
         q = np.array([msg.position[i] for i in idx], dtype=float)
         dq = np.array([msg.velocity[i] for i in idx], dtype=float)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+        if not (np.isfinite(q).all() and np.isfinite(dq).all()):
             return self._reject("non-finite position or velocity")
         if self._t_last is not None and (t < self._t_last or t - self._t_last > self.params["max_time_jump"]):
             self._on_time_jump(self._t_last, t)
@@ -285,21 +307,23 @@ class PTSMCControllerNode(Node):
             self.get_logger().error(f"controller failed at t = {t:g} s ({exc}): sending zero effort",
                                     throttle_duration_sec=1.0)
             tau = np.full(self.n, np.nan)
-        if not np.all(np.isfinite(tau)):  # its states may be poisoned: start afresh at the next state
+        if not np.isfinite(tau).all():  # its states may be poisoned: start afresh at the next state
             self.controller.reset()
         tau = self._publish_command(tau, f"t = {t:g} s")
-        self._publish_monitors(msg.header.stamp, ref, tau)
+        self._publish_monitors(stamp, ref, tau)
 
     def _publish_command(self, tau: np.ndarray, where: str) -> np.ndarray:
         """The single path to the command topic: non-finite -> zero effort, then the effort clamp."""
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             self._stats["nonfinite"] += 1
             self.get_logger().error(f"non-finite torque at {where}: sending zero effort", throttle_duration_sec=1.0)
             tau = np.zeros(self.n)
         limit = self.controller.effort_limit
-        tau = np.clip(tau, -limit, limit)
+        tau = np.minimum(np.maximum(tau, -limit), limit)  # = np.clip for finite tau, faster
         self._tau_last = tau
-        self._cmd_pub.publish(Float64MultiArray(data=tau.tolist()))
+        self._cmd_msg.data = tau.tolist()
+        self._cmd_pub.publish(self._cmd_msg)
+        self._stats["commands"] += 1
         return tau
 
     def _on_time_jump(self, t_prev: float, t: float) -> None:
@@ -318,10 +342,13 @@ class PTSMCControllerNode(Node):
 
     def _publish_monitors(self, stamp: Any, ref: RefSample, tau: np.ndarray) -> None:
         out = self.controller.last
-        sig = out.signals if out is not None else {}
         self._stats["updates"] += 1
         self._stats["saturated"] += bool(out is not None and out.saturated)
         self._stats["clamped"] += bool(out is not None and out.effort_clamped)
+        live = [name for name, pub in self._monitors.items() if pub.get_subscription_count()]
+        if not live:
+            return
+        sig = out.signals if out is not None else {}
         if "b0_hat" in sig:
             gains = (sig["b0_hat"], sig["b1_hat"], sig["b2_hat"])
         elif controller_kind(self.controller.name) == "ptsmc":
@@ -336,10 +363,13 @@ class PTSMCControllerNode(Node):
             "switching_gain": (sig.get("k", ()), (), ()),
             "command": ((), (), tau),
         }
-        for name, (position, velocity, effort) in fields.items():
-            msg = JointState(name=self.joints, position=np.asarray(position, float).tolist(),
-                             velocity=np.asarray(velocity, float).tolist(), effort=np.asarray(effort, float).tolist())
+        for name in live:
+            position, velocity, effort = fields[name]
+            msg = self._monitor_msgs[name]  # reused: publish() serializes at the call
             msg.header.stamp = stamp
+            msg.position = np.asarray(position, float).tolist()
+            msg.velocity = np.asarray(velocity, float).tolist()
+            msg.effort = np.asarray(effort, float).tolist()
             self._monitors[name].publish(msg)
 
     # -- reference from a trajectory ----------------------------------------------------------

@@ -6,6 +6,12 @@ until the recorder is subscribed), records every topic to a rosbag2 bag (MCAP, w
 ``rosbags``: ``ros2 bag``, PlotJuggler and Foxglove open it), stops both nodes with SIGINT,
 prints the Table-2 metrics, the lockstep rate and the agreement with the offline simulation of
 the same scenario, and writes plots.
+
+Stopping, at the end or on SIGINT/SIGTERM of the demo (Ctrl-C): the nodes first (SIGINT: they
+stop publishing and report how many messages they published per topic), then the recorder takes
+what is still queued, then the nodes exit and the bag is closed (see :func:`run_demo`): an
+interrupted run leaves a complete, readable bag of everything published up to the signal (the
+summary lists the per-topic counts and any lost messages; metrics and plots are skipped).
 """
 from __future__ import annotations
 
@@ -20,15 +26,18 @@ import shutil  # noqa: E402
 import signal  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
+import threading  # noqa: E402
 import time  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import TYPE_CHECKING, Any, Callable, Mapping  # noqa: E402
 
+import json  # noqa: E402
+
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 import yaml  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.executors import Executor  # noqa: E402
 from rclpy.node import HIDDEN_NODE_PREFIX, Node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
@@ -38,6 +47,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_srvs.srv import SetBool  # noqa: E402
 
 from ptsmc_core import metrics as M  # noqa: E402
+from ptsmc_ros.parameters import PUBLISH_COUNTS_ENV, discovery_settings, make_executor  # noqa: E402
 
 if TYPE_CHECKING:
     from ptsmc_core.sim.robot import RobotRun
@@ -52,6 +62,10 @@ RECORD_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 START_TIMEOUT = 30.0
 MATCH_SETTLE = 1.0
 STOP_TIMEOUT = 10.0
+#: After the nodes exited: wall time for the recorder to take what is still queued (interrupted
+#: runs get less, to exit within 2 s of the signal).
+DRAIN_TIMEOUT = 10.0
+DRAIN_TIMEOUT_INTERRUPTED = 1.0
 
 
 @functools.cache
@@ -134,8 +148,22 @@ class Recorder:
         """Subscribed to each of ``topics`` and matched with its publisher."""
         return all(t in self.subscriptions and self.subscriptions[t].get_publisher_count() > 0 for t in topics)
 
+    def drain(self, executor: Executor, published: Mapping[str, int], topics: tuple[str, ...],
+              timeout: float) -> None:
+        """Take queued messages until each of ``topics`` has its ``published`` count (or ``timeout``),
+        then whatever else arrives within 0.1 s."""
+        deadline = time.monotonic() + timeout
+        while (any(self.counts.get(t, 0) < published.get(t, 0) for t in topics)
+               and time.monotonic() < deadline):
+            executor.spin_once(timeout_sec=0.02)
+        quiet = time.monotonic() + 0.1
+        while time.monotonic() < quiet:
+            executor.spin_once(timeout_sec=0.02)
+
     def close(self) -> None:
-        self.writer.close()
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
 
 
 def read_bag(bag: Path, topics: tuple[str, ...]) -> dict[str, list[Any]]:
@@ -186,19 +214,52 @@ def node_command(executable: str, params_file: Path, *overrides: str) -> list[st
     return [str(Path(sys.executable).parent / executable), "--ros-args", "--params-file", str(params_file), *extra]
 
 
-def stop(processes: Mapping[str, subprocess.Popen], timeout: float = STOP_TIMEOUT) -> dict[str, int]:
-    """SIGINT every process, wait, kill what is left; exit statuses by name."""
+#: Fast DDS repairs a sample a slow reader missed (e.g. a full shared-memory queue) when the
+#: writer's next heartbeat arrives: every 3 s by default, longer than the recorder's drain after
+#: an interrupt. The demo's nodes send one every 50 ms (a writer-side time, not a ROS QoS).
+FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <data_writer profile_name="ptsmc_demo_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
+</profiles>
+"""
+
+
+def fastdds_env(out: Path) -> dict[str, str]:
+    """Environment for the nodes: the profile above, unless the user gave one."""
+    if os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE"):
+        return {}
+    path = out / "fastdds_profile.xml"
+    path.write_text(FASTDDS_PROFILE)
+    return {"FASTRTPS_DEFAULT_PROFILES_FILE": str(path)}
+
+
+def interrupt_all(processes: Mapping[str, subprocess.Popen]) -> None:
+    """SIGINT every process still running."""
     for proc in processes.values():
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
-    codes = {}
+
+
+def stop(processes: Mapping[str, subprocess.Popen], timeout: float = STOP_TIMEOUT) -> dict[str, int]:
+    """SIGINT every process (again every 0.5 s: a supervised node needs two), wait, kill what is
+    left after ``timeout``; exit statuses by name."""
     deadline = time.monotonic() + timeout
+    while any(proc.poll() is None for proc in processes.values()) and time.monotonic() < deadline:
+        interrupt_all(processes)
+        for proc in processes.values():
+            try:
+                proc.wait(timeout=min(0.5, max(deadline - time.monotonic(), 0.01)))
+            except subprocess.TimeoutExpired:
+                pass
+    codes = {}
     for name, proc in processes.items():
-        try:
-            codes[name] = proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
-        except subprocess.TimeoutExpired:
+        if proc.poll() is None:
             proc.kill()
-            codes[name] = proc.wait()
+        codes[name] = proc.wait()
     return codes
 
 
@@ -206,55 +267,114 @@ class DemoError(RuntimeError):
     """A failed demo run (printed as one line)."""
 
 
-def _spin_until(executor: SingleThreadedExecutor, done: Callable[[], bool], timeout: float, what: str,
-                alive: Callable[[], None]) -> None:
+class Interrupted(Exception):
+    """SIGINT/SIGTERM during the run: stop the nodes, drain the recorder, close the bag."""
+
+
+def _spin_until(executor: Executor, done: Callable[[], bool], timeout: float, what: str,
+                alive: Callable[[], None], stop_event: threading.Event | None = None) -> None:
     deadline = time.monotonic() + timeout
     while not done():
+        if stop_event is not None and stop_event.is_set():
+            raise Interrupted
         alive()
         if time.monotonic() > deadline:
             raise DemoError(f"timed out after {timeout:g} s waiting for {what}")
         executor.spin_once(timeout_sec=0.02)
 
 
+def read_published(paths: Mapping[str, Path]) -> dict[str, int]:
+    """Messages published per topic, summed over the nodes' ``$PTSMC_PUBLISH_COUNTS`` files."""
+    total: dict[str, int] = {}
+    for path in paths.values():
+        try:
+            counts = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue  # the node did not exit cleanly: its counts are unknown
+        for topic, n in counts.items():
+            total[topic] = total.get(topic, 0) + int(n)
+    return total
+
+
 @dataclass
 class DemoResult:
+    """``counts``: messages in the bag per topic; ``published``: per topic, by the nodes (from their
+    start to their exit); ``lost``: for the loop topics, published - recorded (see :func:`run_demo`).
+    ``trace`` and ``plot`` are None for an interrupted run."""
+
     out: Path
     bag: Path
-    plot: Path
-    trace: Trace
+    plot: Path | None
+    trace: Trace | None
     sim_seconds: float
     wall_seconds: float
     exit_codes: dict[str, int]
     counts: dict[str, int]
+    published: dict[str, int]
+    lost: dict[str, int]
+    interrupted: bool = False
 
 
-def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], None] = print) -> DemoResult:
-    """Run the closed loop for ``duration`` sim seconds; record to ``out/bag``; plot to ``out``."""
+def loop_topics() -> tuple[str, ...]:
+    """The topics the nodes publish only while the loop runs (from the first simulator state on)."""
     from ptsmc_ros.controller_node import MONITORS
 
-    expected = ("/clock", "/joint_states", f"/{SIM_NODE}/disturbance", "/effort_controller/commands",
-                *(f"/{CONTROLLER_NODE}/{name}" for name in MONITORS))
+    return ("/clock", "/joint_states", f"/{SIM_NODE}/disturbance", "/effort_controller/commands",
+            *(f"/{CONTROLLER_NODE}/{name}" for name in MONITORS))
+
+
+def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], None] = print,
+             stop_event: threading.Event | None = None) -> DemoResult:
+    """Run the closed loop for ``duration`` sim seconds; record to ``out/bag``; plot to ``out``.
+
+    ``stop_event`` (set by the CLI's SIGINT/SIGTERM handler) ends the run early. Either way:
+    (1) a SIGINT stops each node's spinning; the node writes its published messages per topic to
+    ``out/<node>.published.json`` (``$PTSMC_PUBLISH_COUNTS``) and keeps its DDS participant, so
+    nothing it sent is dropped in flight; (2) the recorder takes what is still queued, until it has
+    every one of those messages on the loop topics (or ``DRAIN_TIMEOUT``); (3) a second SIGINT lets
+    the nodes exit; (4) the bag is closed.
+
+    Lost messages, per loop topic (:func:`loop_topics`): lost = published - recorded, where
+    "published" is the node's count when it stopped at (1), i.e. every message it published up to
+    the demo's SIGINT (a callback running then finishes first). Every loop-topic message is
+    published after the recorder matched (the simulator starts paused and is resumed only then).
+    Other topics (``/diagnostics``, ``/parameter_events``, ``/rosout``) also carry messages from
+    before the recorder subscribed and have no lost count.
+    """
+    expected = loop_topics()
     params_file = PARAMS_DIR / f"{scenario}.yaml"
     out.mkdir(parents=True, exist_ok=True)
     bag = out / "bag"
+    stop_event = stop_event or threading.Event()
+    count_files = {name: out / f"{name}.published.json" for name in (CONTROLLER_NODE, SIM_NODE)}
+    for path in count_files.values():
+        path.unlink(missing_ok=True)
     context = rclpy.Context()
     rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
     processes: dict[str, subprocess.Popen] = {}
     logs = {name: open(out / f"{name}.log", "w") for name in (CONTROLLER_NODE, SIM_NODE)}
+    node: Node | None = None
+    executor: Executor | None = None
+    recorder: Recorder | None = None
+    interrupted = False
+    wall = 0.0
+    codes: dict[str, int] = {}
     try:
         node = rclpy.create_node(f"{HIDDEN_NODE_PREFIX}ptsmc_demo_{os.getpid()}", context=context,
                                  enable_rosout=False, start_parameter_services=False)
-        executor = SingleThreadedExecutor(context=context)
+        executor = make_executor(context)  # the EventsExecutor: the recorder keeps up with the loop
         executor.add_node(node)
         recorder = Recorder(node, bag)
         sim_time = [0.0]
         node.create_subscription(Clock, "/clock", lambda m: sim_time.__setitem__(
             0, m.clock.sec + m.clock.nanosec * 1e-9), RECORD_QOS)
-        processes[CONTROLLER_NODE] = subprocess.Popen(
-            node_command("ptsmc_controller", params_file), stdout=logs[CONTROLLER_NODE], stderr=subprocess.STDOUT)
-        processes[SIM_NODE] = subprocess.Popen(
-            node_command("sim_robot_node", params_file, f"duration:={duration!r}", "start_paused:=true"),
-            stdout=logs[SIM_NODE], stderr=subprocess.STDOUT)
+        for name, executable, overrides in (
+                (CONTROLLER_NODE, "ptsmc_controller", ()),
+                (SIM_NODE, "sim_robot_node", (f"duration:={duration!r}", "start_paused:=true"))):
+            env = {**os.environ, PUBLISH_COUNTS_ENV: str(count_files[name]), **fastdds_env(out)}
+            # own session: a terminal's Ctrl-C reaches the demo only, which stops the nodes in order
+            processes[name] = subprocess.Popen(node_command(executable, params_file, *overrides), env=env,
+                                               stdout=logs[name], stderr=subprocess.STDOUT, start_new_session=True)
 
         def alive() -> None:
             for name, proc in processes.items():
@@ -265,36 +385,64 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
             recorder.discover()
             return recorder.ready(expected)
 
-        log(f"starting {scenario} ({params_file}) ...")
-        _spin_until(executor, subscribed, START_TIMEOUT, "the nodes' topics", alive)
-        # our readers have matched the writers; give the writers' side of the matching time too
-        # (samples written before a writer matches a volatile reader never reach it)
-        settle = time.monotonic() + MATCH_SETTLE
-        _spin_until(executor, lambda: time.monotonic() > settle, START_TIMEOUT, "discovery", alive)
-        pause = node.create_client(SetBool, f"/{SIM_NODE}/pause")
-        _spin_until(executor, pause.service_is_ready, START_TIMEOUT, f"/{SIM_NODE}/pause", alive)
-        future = pause.call_async(SetBool.Request(data=False))
-        wall0 = time.monotonic()
-        _spin_until(executor, future.done, START_TIMEOUT, "the simulator to start", alive)
-        step = load_params_file(params_file)[1]["dt_control"]
-        _spin_until(executor, lambda: sim_time[0] >= duration - 0.5 * step, 60.0 + 100.0 * duration,
-                    f"sim time {duration:g} s", alive)
-        wall = time.monotonic() - wall0
-        # let the last command and monitors arrive, then stop the nodes
-        settle = time.monotonic() + 0.5
-        _spin_until(executor, lambda: time.monotonic() > settle, 5.0, "the last messages", alive)
+        def spin_until(done: Callable[[], bool], timeout: float, what: str) -> None:
+            _spin_until(executor, done, timeout, what, alive, stop_event)
+
+        wall0 = None
+        try:
+            log(f"starting {scenario} ({params_file}; {discovery_settings()}) ...")
+            spin_until(subscribed, START_TIMEOUT, "the nodes' topics")
+            # our readers have matched the writers; give the writers' side of the matching time too
+            # (samples written before a writer matches a volatile reader never reach it)
+            settle = time.monotonic() + MATCH_SETTLE
+            spin_until(lambda: time.monotonic() > settle, START_TIMEOUT, "discovery")
+            pause = node.create_client(SetBool, f"/{SIM_NODE}/pause")
+            spin_until(pause.service_is_ready, START_TIMEOUT, f"/{SIM_NODE}/pause")
+            future = pause.call_async(SetBool.Request(data=False))
+            wall0 = time.monotonic()
+            spin_until(future.done, START_TIMEOUT, "the simulator to start")
+            log(f"running {duration:g} s of sim time (Ctrl-C stops early and keeps the bag) ...")
+            step = load_params_file(params_file)[1]["dt_control"]
+            spin_until(lambda: sim_time[0] >= duration - 0.5 * step, 60.0 + 100.0 * duration,
+                       f"sim time {duration:g} s")
+            wall = time.monotonic() - wall0
+            # let the last command and monitors arrive, then stop the nodes
+            settle = time.monotonic() + 0.5
+            spin_until(lambda: time.monotonic() > settle, 5.0, "the last messages")
+        except Interrupted:
+            interrupted = True
+            wall = time.monotonic() - wall0 if wall0 is not None else 0.0
+            log(f"interrupted at sim t = {sim_time[0]:g} s: stopping the nodes, then closing the bag")
+        # 1. the nodes stop publishing and report their counts (their participants stay up)
+        interrupt_all(processes)
+        reported = time.monotonic() + STOP_TIMEOUT
+        while (any(proc.poll() is None and not count_files[name].exists() for name, proc in processes.items())
+               and time.monotonic() < reported):
+            executor.spin_once(timeout_sec=0.01)
+        # 2. the recorder takes everything they published; 3. the nodes leave; 4. the bag is closed
+        published = read_published(count_files)
+        recorder.drain(executor, published, expected, DRAIN_TIMEOUT_INTERRUPTED if interrupted else DRAIN_TIMEOUT)
         codes = stop(processes)
-        recorder.discover()
-        executor.spin_once(timeout_sec=0.1)
         recorder.close()
     finally:
         stop(processes)
+        if recorder is not None:
+            recorder.close()
         for f in logs.values():
             f.close()
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown(context=context)
+        context.destroy()  # the DDS participant, now: the graph sees the recorder leave
+    counts = dict(recorder.counts)
+    lost = {t: published[t] - counts.get(t, 0) for t in expected if t in published}
+    if interrupted:
+        return DemoResult(out, bag, None, None, sim_time[0], wall, codes, counts, published, lost, True)
     trace = trace_from_bag(bag)
     plot = plot_trace(trace, out / "tracking.png", scenario)
-    return DemoResult(out, bag, plot, trace, duration, wall, codes, dict(recorder.counts))
+    return DemoResult(out, bag, plot, trace, duration, wall, codes, counts, published, lost)
 
 
 # -- reporting -----------------------------------------------------------------------------------
@@ -348,6 +496,24 @@ def _scenarios() -> list[str]:
     return sorted(p.stem for p in PARAMS_DIR.glob("*.yaml"))
 
 
+def counts_summary(result: DemoResult) -> str:
+    """Per topic: messages in the bag, published by the nodes, lost (loop topics); a total line."""
+    loop = loop_topics()
+    topics = sorted(set(result.counts) | set(result.published))
+    width = max(map(len, topics), default=5)
+    lines = [f"  {'topic':<{width}}  {'bag':>7}  {'published':>9}  {'lost':>5}"]
+    for t in topics:
+        published = str(result.published[t]) if t in result.published else "-"
+        lost = str(result.lost[t]) if t in result.lost else ("-" if t not in loop else "?")
+        lines.append(f"  {t:<{width}}  {result.counts.get(t, 0):>7}  {published:>9}  {lost:>5}")
+    total = sum(result.published.get(t, 0) for t in loop)
+    unknown = [t for t in loop if t not in result.lost]
+    lines.append(f"lost: {sum(result.lost.values())} of the {total} messages published on the loop topics"
+                 + (f" (counts unknown for {', '.join(unknown)})" if unknown else "")
+                 + "; other topics also carry messages from before the recorder subscribed")
+    return "\n".join(lines)
+
+
 def _main(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else _default_out(args.scenario)
     bag = out / "bag"
@@ -357,35 +523,54 @@ def _main(args: argparse.Namespace) -> int:
             return 1
         print(f"replacing the bag of a previous run in {bag}")
         shutil.rmtree(bag)
+    stop_event = threading.Event()  # SIGINT/SIGTERM: an orderly early stop, not a traceback
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop_event.set())
     try:
-        result = run_demo(args.scenario, args.duration, out)
+        result = run_demo(args.scenario, args.duration, out, log=functools.partial(print, flush=True),
+                          stop_event=stop_event)
     except DemoError as exc:
         print(f"ptsmc demo: {exc}", file=sys.stderr)
         return 1
+    complete = all(code == 0 for code in result.exit_codes.values()) and not any(result.lost.values())
     trace = result.trace
-    print(f"\nTable 2 metrics over ROS ({args.scenario}, {trace.t.size} samples, "
-          f"t = 0 ... {trace.t[-1]:g} s, control step {np.median(np.diff(trace.t)):g} s):")
-    print(metrics_table(trace))
-    print("\n".join(f"  {k}: {v}" for k, v in M.DEFINITIONS.items()))
-    print("  (here the sums run over the recorded control steps, not the offline reproductions' 1e-4 s log step)")
-    dq, dtau, n = agreement(trace, offline_run(PARAMS_DIR / f"{args.scenario}.yaml", args.duration))
-    print(f"\nlockstep vs offline simulate_robot (same steps, {n} samples): max |dq| = {dq:.3g}, "
-          f"max |dtau| = {dtau:.3g}\n(the nodes' time is whole-nanosecond stamps, the offline one k*dt: 1-ulp "
-          "time differences, amplified where the torque chatters)")
-    print(f"lockstep rate: {result.sim_seconds / result.wall_seconds:.3g} sim s per wall s "
-          f"({result.sim_seconds:g} sim s in {result.wall_seconds:.2f} wall s)")
+    if trace is not None and not stop_event.is_set():
+        print(f"\nTable 2 metrics over ROS ({args.scenario}, {trace.t.size} samples, "
+              f"t = 0 ... {trace.t[-1]:g} s, control step {np.median(np.diff(trace.t)):g} s):")
+        print(metrics_table(trace))
+        print("\n".join(f"  {k}: {v}" for k, v in M.DEFINITIONS.items()))
+        print("  (here the sums run over the recorded control steps, not the offline reproductions' 1e-4 s log step)")
+    if trace is not None and not stop_event.is_set():
+        dq, dtau, n = agreement(trace, offline_run(PARAMS_DIR / f"{args.scenario}.yaml", args.duration))
+        print(f"\nlockstep vs offline simulate_robot (same steps, {n} samples): max |dq| = {dq:.3g}, "
+              f"max |dtau| = {dtau:.3g}\n(the nodes' time is whole-nanosecond stamps, the offline one k*dt: 1-ulp "
+              "time differences, amplified where the torque chatters)")
+    if result.interrupted:
+        print(f"\ninterrupted after {result.sim_seconds:g} sim s ({result.wall_seconds:.2f} wall s): "
+              "no metrics or plots")
+    elif result.wall_seconds > 0.0:
+        print(f"lockstep rate: {result.sim_seconds / result.wall_seconds:.3g} sim s per wall s "
+              f"({result.sim_seconds:g} sim s in {result.wall_seconds:.2f} wall s)")
     print(f"node exit codes: {result.exit_codes}")
     print(f"bag:   {result.bag}  ({sum(result.counts.values())} messages on {len(result.counts)} topics)")
-    print(f"plots: {result.plot}")
+    print(counts_summary(result))
+    if result.plot is not None:
+        print(f"plots: {result.plot}")
     print(f"logs:  {out}/*.log")
-    return 0 if all(code == 0 for code in result.exit_codes.values()) else 1
+    if result.interrupted:  # the user wants out: skip the interpreter's module teardown (0.4 s and
+        sys.stdout.flush()  # more under load); the bag, the logs and the ROS context are closed
+        sys.stderr.flush()
+        os._exit(0 if complete else 1)
+    return 0 if complete else 1
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``demo`` command."""
     parser = subparsers.add_parser(
         "demo", help="Run the closed loop over ROS 2 (lockstep), record a bag, print metrics, plot",
-        description=__doc__.splitlines()[0])
+        description=__doc__.splitlines()[0],
+        epilog="Ctrl-C (SIGINT) or SIGTERM stops the run early: the nodes are stopped, the bag is closed "
+               "complete and the per-topic message counts are printed.")
     parser.add_argument("--scenario", default="example4", choices=_scenarios(),
                         help="params/<scenario>.yaml (default: %(default)s)")
     parser.add_argument("--duration", type=float, default=5.0, metavar="S",

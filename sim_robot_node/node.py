@@ -3,7 +3,10 @@
 Publishes ``/clock``, ``/joint_states`` (stamped with sim time; ``effort`` = the torque applied
 over the step that ended at this state) and ``~/disturbance`` (JointState ``effort`` = the
 external torque at the state's time); applies ``/effort_controller/commands``
-(Float64MultiArray, order = ``joints``).
+(Float64MultiArray, order = ``joints``). ``/clock`` and ``~/disturbance`` are published (one per
+state, as ``/joint_states``) only while they have a subscriber (``get_subscription_count()``
+checked at every state: a publication nobody has matched reaches nobody); ``~/disturbance`` and
+``/diagnostics`` go without rclpy's default QoS-event handlers (``_NO_EVENTS``).
 
 Modes:
 
@@ -22,6 +25,12 @@ Run-time disturbances, like Gazebo's ApplyJointEffort: ``~/apply_joint_effort``
 plant step early, so that no RK stage time ties with one). A single point with
 ``time_from_start`` = 0 acts until ``~/reset``; a message without points clears every run-time
 effort. JointState has no duration field, hence this type.
+
+``/diagnostics`` (1 Hz, ``sim_robot: plant``) also counts since start (not reset by ``~/reset``):
+``steps`` (control periods integrated), ``states_published`` (re-sends included),
+``states_resent`` (lockstep re-sends), ``commands_received`` (valid ones) and
+``commands_unexpected`` (lockstep: a valid command with no state waiting for one, not applied).
+In a lockstep run of N periods without faults: N steps, N + 1 states, one command per state.
 
 Faults:
 
@@ -58,6 +67,7 @@ from typing import Any, Mapping  # noqa: E402
 import numpy as np  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from rclpy.clock import Clock, ClockType  # noqa: E402
+from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.time import Time  # noqa: E402
@@ -84,6 +94,13 @@ RESET_QUIET = 0.1  # lockstep: wall time between ~/reset and the new first state
 MAX_CATCH_UP = 10  # realtime: control periods integrated per timer tick at most
 
 
+def _NO_EVENTS() -> PublisherEventCallbacks:
+    """No QoS-event handlers (rclpy's default: an "incompatible QoS" and an "incompatible type"
+    warning, two waitables that the executor re-adds to its wait set at every wake-up). For
+    output-only topics: a subscriber asking for incompatible QoS still gets its own warning."""
+    return PublisherEventCallbacks(use_default_callbacks=False)
+
+
 class SimRobot(Node):
     """The plant: state, clamp and time grid from :class:`PlantStepper`, I/O over ROS."""
 
@@ -101,7 +118,7 @@ class SimRobot(Node):
         self._base = make_sim_disturbance(v["disturbance"], self.n)  # the parameter's
         self.stepper = PlantStepper(
             self.robot, *self._initial_state(v), dt=v["dt_control"], n_sub=n_sub(v),
-            disturbance=self._disturbance, effort_limit=self._effort_limit(v))
+            disturbance=self._base, effort_limit=self._effort_limit(v))
         self._applied = self.params.version
         self.lockstep = v["mode"] == "lockstep"
         self.paused = v["start_paused"]
@@ -116,18 +133,27 @@ class SimRobot(Node):
         self._dropped = 0  # bad commands dropped since start
         self._dropped_reported = 0  # ... at the last diagnostics message
         self._drop_reason = ""
+        #: since start (not reset by ~/reset): control periods integrated, states published (each
+        #: lockstep re-send counted in both), valid commands received, and lockstep commands that
+        #: arrived with no state waiting for one (a duplicate or late command: not applied)
+        self._counts = {"steps": 0, "states_published": 0, "states_resent": 0, "commands_received": 0,
+                        "commands_unexpected": 0}
         self._diverged: str | None = None  # PlantDiverged message; stepping stopped until ~/reset
         steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", STATE_QOS)
         self._state_pub = self.create_publisher(JointState, "/joint_states", STATE_QOS)
-        self._dist_pub = self.create_publisher(JointState, "~/disturbance", STATE_QOS)
+        self._dist_pub = self.create_publisher(JointState, "~/disturbance", STATE_QOS, event_callbacks=_NO_EVENTS())
+        # reused messages: publish() serializes at the call
+        self._state_msg = JointState(name=self.joint_names)
+        self._clock_msg = ClockMsg()
+        self._dist_msg = JointState(name=self.joint_names)
         self._cmd_sub = self.create_subscription(
             Float64MultiArray, "/effort_controller/commands", self._on_command, COMMAND_QOS)
         self.create_subscription(JointTrajectory, "~/apply_joint_effort", self._on_apply_effort, COMMAND_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=_NO_EVENTS())
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if self.lockstep:
             self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=steady)
@@ -166,7 +192,13 @@ class SimRobot(Node):
             self._applied = self.params.version
             v = self.params.values
             self._base = make_sim_disturbance(v["disturbance"], self.n)
+            self._sync_disturbance()
             self.stepper.effort_limit = self._effort_limit(v)
+
+    def _sync_disturbance(self) -> None:
+        """The stepper integrates the parameter's disturbance itself while no run-time effort is
+        active (the core then evaluates a sum of sines inside its compiled step), else the sum."""
+        self.stepper.set_disturbance(self._disturbance if self._runtime else self._base)
 
     def _disturbance(self, t: float) -> np.ndarray:
         total = self._base(t)
@@ -193,6 +225,7 @@ class SimRobot(Node):
                                     f"{self.stepper.t:g} s (call ~/reset)")
             return False
         self._tau_applied = applied
+        self._counts["steps"] += 1
         if self.finished and not self._finished_logged:
             self._finished_logged = True
             self.get_logger().info(f"duration reached at t = {self.stepper.t:g} s: stepping stopped")
@@ -200,18 +233,24 @@ class SimRobot(Node):
 
     def _publish_state(self) -> None:
         state = self.stepper.state
-        if not (np.all(np.isfinite(state.q)) and np.all(np.isfinite(state.dq))
-                and np.all(np.isfinite(self._tau_applied))):
+        q, dq, tau = state.q.tolist(), state.dq.tolist(), self._tau_applied.tolist()
+        if not all(map(math.isfinite, q + dq + tau)):
             return  # never a non-finite JointState (the stepper keeps the last finite state)
-        stamp = Time(nanoseconds=round(state.t * 1e9)).to_msg()
-        msg = JointState(name=self.joint_names, position=state.q.tolist(), velocity=state.dq.tolist(),
-                         effort=self._tau_applied.tolist())
-        msg.header.stamp = stamp
+        sec, nanosec = divmod(round(state.t * 1e9), 1_000_000_000)  # = Time(nanoseconds=...).to_msg()
+        msg = self._state_msg
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+        msg.position, msg.velocity, msg.effort = q, dq, tau
         self._state_pub.publish(msg)  # first: the controller waits for it
-        self._clock_pub.publish(ClockMsg(clock=stamp))
-        dist = JointState(name=self.joint_names, effort=np.asarray(self._disturbance(state.t), float).tolist())
-        dist.header.stamp = stamp
-        self._dist_pub.publish(dist)
+        self._counts["states_published"] += 1
+        if self._clock_pub.get_subscription_count():
+            clock = self._clock_msg
+            clock.clock.sec, clock.clock.nanosec = sec, nanosec
+            self._clock_pub.publish(clock)
+        if self._dist_pub.get_subscription_count():
+            dist = self._dist_msg
+            dist.header.stamp.sec, dist.header.stamp.nanosec = sec, nanosec
+            dist.effort = np.asarray(self._disturbance(state.t), float).tolist()
+            self._dist_pub.publish(dist)
         self._published_at = time.monotonic()
 
     # lockstep
@@ -232,6 +271,7 @@ class SimRobot(Node):
             self.get_logger().warn(
                 f"no command for the state at t = {self.stepper.t:g} s within {timeout:g} s: publishing it again",
                 throttle_duration_sec=5.0)
+            self._counts["states_resent"] += 1
             self._publish_state()
 
     def _advance(self) -> None:
@@ -278,7 +318,7 @@ class SimRobot(Node):
         tau = np.asarray(msg.data, dtype=float)
         if tau.shape != (self.n,):
             reason = f"wrong length: {tau.size} values, need {self.n} (order {self.joint_names})"
-        elif not np.all(np.isfinite(tau)):
+        elif not np.isfinite(tau).all():
             reason = f"non-finite values {tau.tolist()}"
         else:
             reason = ""
@@ -291,16 +331,20 @@ class SimRobot(Node):
             return
         if self._diverged:
             return
+        self._counts["commands_received"] += 1
         if not self.lockstep:
             self._latest = (tau, time.monotonic())
         elif self._waiting:
             self._waiting = False
             self._pending = tau
             self._advance()
+        else:
+            self._counts["commands_unexpected"] += 1
 
     def _on_apply_effort(self, msg: JointTrajectory) -> None:
         if not msg.points:
             self._runtime.clear()
+            self._sync_disturbance()
             self.get_logger().info("run-time efforts cleared")
             return
         unknown = [name for name in msg.joint_names if name not in self.joint_names]
@@ -326,12 +370,14 @@ class SimRobot(Node):
                 effort[self.joint_names.index(name)] = value
             self._runtime.append(Window(Step(begin - shift, effort), begin - shift, start + end - begin))
             begin = start + end
+        self._sync_disturbance()
         self.get_logger().info(f"run-time effort on {list(msg.joint_names)} from t = {start:g} s until t = {begin:g} s")
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._refresh()
         self.stepper.reset(*self._initial_state(self.params.values))
         self._runtime.clear()
+        self._sync_disturbance()
         self._tau_applied = np.zeros(self.n)
         self._pending = None
         self._finished_logged = False
@@ -369,6 +415,7 @@ class SimRobot(Node):
             KeyValue(key="t", value=f"{self.stepper.t:.9g}"),
             KeyValue(key="mode", value="lockstep" if self.lockstep else "realtime"),
             KeyValue(key="commands_dropped", value=str(self._dropped)),
+            *(KeyValue(key=k, value=str(n)) for k, n in self._counts.items()),
             KeyValue(key="last_drop_reason", value=self._drop_reason),
             KeyValue(key="diverged", value=self._diverged or ""),
         ]

@@ -262,7 +262,7 @@ def test_inertia_and_mass_scale_erd(ur5):
 
 
 def test_erd_errors():
-    with pytest.raises(ValueError, match="valid names"):
+    with pytest.raises(ValueError, match="valid: built-in"):
         build_robot("no_such_robot")
     with pytest.raises(ValueError, match="available joints"):
         build_robot("ur5", joints=("elbow_joint", "not_a_joint"))

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import difflib
 import math
 import os
 from collections.abc import Callable
@@ -104,9 +105,12 @@ def build_robot(spec: RobotSpec | str, **overrides) -> RobotModel:
     erd_names = example_robot_data_names()
     if name in erd_names:
         return from_example_robot_data(name, **options)
+    close = difflib.get_close_matches(name, [*ROBOT_NAMES, *erd_names], n=3)
+    hint = f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""
     raise ValueError(
-        f"unknown robot {name!r}; valid names: built-in {list(ROBOT_NAMES)}, "
-        f"example-robot-data {list(erd_names)}, a path to a .urdf file, or a URDF XML string"
+        f"unknown robot {name!r}{hint}; valid: built-in {', '.join(ROBOT_NAMES)}; any of the "
+        f"{len(erd_names)} example-robot-data names (ptsmc_core.robots.example_robot_data_names()); "
+        "a .urdf path; or URDF XML"
     )
 
 

@@ -1,0 +1,240 @@
+"""Invalid configuration at start-up, rejected live sets, and the discovery-range default, with
+real processes (issue 5, items 5 and 10).
+
+A bad configuration makes each node process exit with status 2 and exactly one line on stderr,
+``<node>: invalid configuration: <reason>``, naming the parameter (or the params file), the value
+and the rule; no traceback, nothing else (rcl's own "Failed to parse global arguments" line
+included). Every case runs for both nodes; the processes of all cases start together (once per
+module) and each parametrised test checks one of them.
+
+Processes and the probe reuse test_ros_nodes.py (LOCALHOST discovery, a private ROS_DOMAIN_ID),
+except where the discovery range is the subject of the test.
+"""
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import signal  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import NamedTuple  # noqa: E402
+
+import pytest  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from test_ros_nodes import (  # noqa: E402
+    BIN, ENV, PARAMS_DIR, REPO, SIM, Probe, get, interrupt, logs, nodes, ptsmc_all)
+
+pytestmark = pytest.mark.ros
+
+NODES = {"ptsmc_controller": "ptsmc_controller", "sim_robot_node": "sim_robot"}  # executable -> node name
+EXAMPLE = str(PARAMS_DIR / "example3.yaml")
+
+#: params files written into the module's temporary directory: name -> text
+FILES = {
+    "bad_yaml.yaml": "ptsmc_controller:\n  ros__parameters:\n    Tc1: [1.0,\n",
+    "list.yaml": "- ptsmc_controller\n- sim_robot\n",
+    "scalar.yaml": "42\n",
+    "no_ros_parameters.yaml": "ptsmc_controller:\n  Tc1: 1.0\nsim_robot:\n  dt_plant: 0.001\n",
+    "wrong_type.yaml": ("ptsmc_controller:\n  ros__parameters:\n    Tc1: fast\n"
+                        "sim_robot:\n  ros__parameters:\n    dt_control: fast\n"),
+    "mixed_array.yaml": "sim_robot:\n  ros__parameters:\n    q0: [1, 0.5]\n",
+}
+
+
+class Run(NamedTuple):
+    """One node process: ``params`` = a FILES name or EXAMPLE, ``overrides`` = ``-p`` values,
+    ``expected`` = substrings of the reason (``{dir}`` = the directory of the FILES)."""
+
+    params: str
+    overrides: tuple[str, ...]
+    expected: tuple[str, ...]
+
+
+def both(params: str, overrides: tuple[str, ...], *expected: str) -> dict[str, Run]:
+    return {exe: Run(params, overrides, expected) for exe in NODES}
+
+
+#: case -> {executable: run}
+CASES: dict[str, dict[str, Run]] = {
+    "out_of_range": {
+        "ptsmc_controller": Run(EXAMPLE, ("Tc1:=-1.0",), ("Tc1 = -1 must lie in [0.001, 1000]",)),
+        "sim_robot_node": Run(EXAMPLE, ("dt_plant:=0.5",), ("dt_plant = 0.5 must lie in [1e-07, 0.1]",))},
+    "inconsistent_gains": {
+        "ptsmc_controller": Run(EXAMPLE, ("beta2:=1.3",), ("beta2*q2 = 2.08 must lie in (1.5, 2)",)),
+        "sim_robot_node": Run(EXAMPLE, ("dt_control:=0.00015",),
+                              ("dt_control/dt_plant = 1.5: must be a whole number >= 1",))},
+    "unknown_robot": both(EXAMPLE, ("robot:=no_such_robot",),
+                          "robot = 'no_such_robot': unknown robot 'no_such_robot'; valid: built-in"),
+    "unknown_joint": both(EXAMPLE, ("joints:=[joint1, elbow]",), "joints = ['joint1', 'elbow']",
+                          "unknown joint(s) ['elbow']; available joints: ['joint1', 'joint2']"),
+    "wrong_type_override": {
+        "ptsmc_controller": Run(EXAMPLE, ("Tc1:=2",),
+                                ("Tc1 = 2 is of type integer, must be of type double (write 2.0)",)),
+        "sim_robot_node": Run(EXAMPLE, ("real_time_factor:=2",),
+                              ("real_time_factor = 2 is of type integer, must be of type double (write 2.0)",))},
+    # rcl itself refuses it, inside rclpy.init (RCLError)
+    "malformed_override": both(EXAMPLE, ("Tc1:=[1, 2.0]",),
+                               "Couldn't parse parameter override rule: '-p Tc1:=[1, 2.0]'",
+                               "Sequence should be of same type"),
+    "bad_yaml": both("bad_yaml.yaml", (), "params file {dir}/bad_yaml.yaml: invalid YAML at line 4, column 1"),
+    "not_a_mapping": both("list.yaml", (), "params file {dir}/list.yaml holds a list",
+                          "must map node names to {ros__parameters: "),
+    # rcl accepts these two and ignores them
+    "scalar_file": both("scalar.yaml", (), "params file {dir}/scalar.yaml holds a integer ('42')"),
+    "no_ros_parameters": both("no_ros_parameters.yaml", (),
+                              "params file {dir}/no_ros_parameters.yaml: ptsmc_controller/Tc1 = 1.0 is not "
+                              "inside a ros__parameters mapping"),
+    "wrong_type_in_file": {
+        "ptsmc_controller": Run("wrong_type.yaml", (), ("Tc1 = 'fast' must be of type double",)),
+        "sim_robot_node": Run("wrong_type.yaml", (), ("dt_control = 'fast' must be of type double",))},
+    "mixed_array_in_file": both("mixed_array.yaml", (), "sim_robot: q0 = [1, 0.5] mixes double and integer elements"),
+    "missing_file": both("missing.yaml", (),
+                         "params file '{dir}/missing.yaml' cannot be read: No such file or directory"),
+}
+
+
+class Outcome(NamedTuple):
+    returncode: int | None  # None: had not exited after 90 s
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture(scope="module")
+def outcomes(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], tuple[Outcome, Path]]:
+    """Every (case, executable), run concurrently: its outcome and the params files' directory."""
+    directory = tmp_path_factory.mktemp("params")
+    for name, text in FILES.items():
+        (directory / name).write_text(text)
+    procs = {}
+    for case, runs in CASES.items():
+        for exe, run in runs.items():
+            params = run.params if run.params == EXAMPLE else str(directory / run.params)
+            argv = [str(BIN / exe), "--ros-args", "--params-file", params,
+                    *(arg for o in run.overrides for arg in ("-p", o))]
+            procs[case, exe] = subprocess.Popen(argv, cwd=REPO, env=ENV, text=True, stdout=subprocess.PIPE,
+                                                stderr=subprocess.PIPE)
+    results = {}
+    deadline = time.monotonic() + 90.0  # a node that accepted its configuration runs on: killed
+    try:
+        for key, proc in procs.items():
+            try:
+                stdout, stderr = proc.communicate(timeout=max(deadline - time.monotonic(), 0.1))
+                code: int | None = proc.returncode
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                stdout, stderr = proc.communicate()
+                code = None  # still running
+            results[key] = (Outcome(code, stdout, stderr), directory)
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    return results
+
+
+@pytest.mark.parametrize("exe", sorted(NODES))
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_invalid_configuration_exits_with_one_line(outcomes, case: str, exe: str) -> None:
+    outcome, directory = outcomes[case, exe]
+    prefix = f"{NODES[exe]}: invalid configuration: "
+    assert outcome.returncode == 2, outcome
+    assert outcome.stdout == "", outcome
+    assert "Traceback" not in outcome.stderr and "[rcl]" not in outcome.stderr, outcome.stderr
+    lines = [line for line in outcome.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and outcome.stderr == lines[0] + "\n", outcome.stderr
+    assert lines[0].startswith(prefix), lines[0]
+    for part in CASES[case][exe].expected:
+        assert part.replace("{dir}", str(directory)) in lines[0], lines[0]
+
+
+# -- live: a rejected set leaves the running value -----------------------------------------------
+def test_sim_rejects_invalid_live_sets_and_keeps_running(tmp_path: Path) -> None:
+    """``ptsmc param set`` on the running simulator: out of range, a per-joint length and an
+    unbuildable disturbance are refused with the reason; the old values stay, the node runs on."""
+    probe = Probe()
+    try:
+        with nodes(("sim_robot_node", "example4", ("mode:=realtime", "real_time_factor:=0.2")),
+                   log_dir=tmp_path) as procs:
+            client = probe.parameters(SIM)
+            wait = ["--timeout", "15"]
+            rtf, q0, disturbance = ptsmc_all(
+                ["param", "set", SIM, "real_time_factor", "0.0", *wait],  # the open end of (0, 1000]
+                ["param", "set", SIM, "q0", "[1.0]", *wait],
+                ["param", "set", SIM, "disturbance", "['wobble: {amplitude: 1.0}']", *wait],
+            )
+            assert (rtf.returncode, rtf.stdout) == (1, ""), rtf
+            assert rtf.stderr == "Setting parameter failed: real_time_factor = 0 must lie in (0, 1000]\n"
+            assert (q0.returncode, q0.stdout) == (1, ""), q0
+            assert q0.stderr == ("Setting parameter failed: q0 has 1 elements, must have one per joint "
+                                 "(2: ['joint1', 'joint2'])\n")
+            assert (disturbance.returncode, disturbance.stdout) == (1, ""), disturbance
+            assert disturbance.stderr.startswith(
+                "Setting parameter failed: disturbance term 'wobble: {amplitude: 1.0}': "), disturbance.stderr
+            assert get(probe, client, "real_time_factor") == [0.2]
+            values = probe.result(client.get_parameters(["q0", "disturbance"])).values
+            assert list(values[0].double_array_value) == [-1.0, 0.0]
+            assert list(values[1].string_array_value) == ["example3"]
+            assert procs[0].popen.poll() is None, logs(procs)
+            assert interrupt(procs) == {"sim_robot_node": 0}, logs(procs)
+    finally:
+        probe.close()
+
+
+# -- discovery stays on loopback unless the user chose otherwise ---------------------------------
+ENTRY_POINTS = ("ptsmc", "ptsmc_controller", "sim_robot_node")
+SHOW_RANGE = (
+    "import os, sys\n"
+    "from importlib.metadata import entry_points\n"
+    "name = sys.argv[1]\n"
+    "if name == 'demo':\n"
+    "    import ptsmc_ros.demo\n"
+    "else:\n"
+    "    entry_points(group='console_scripts')[name].load()  # what the console script imports\n"
+    "print(os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '<unset>'))\n"
+)
+
+
+def _env_without_range(**extra: str) -> dict[str, str]:
+    env = {k: v for k, v in ENV.items() if k != "ROS_AUTOMATIC_DISCOVERY_RANGE"}
+    return {**env, **extra}
+
+
+def test_entry_points_default_to_localhost_and_respect_the_user() -> None:
+    """Each entry point's module, imported as its console script does, with the variable unset
+    sees LOCALHOST; with SUBNET (a user's multi-host choice) it keeps SUBNET. No node is created."""
+    runs = {(name, given): subprocess.Popen(
+                [sys.executable, "-c", SHOW_RANGE, name], cwd=REPO, text=True, stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                env=_env_without_range(**({"ROS_AUTOMATIC_DISCOVERY_RANGE": given} if given else {})))
+            for name in (*ENTRY_POINTS, "demo") for given in ("", "SUBNET")}
+    for (name, given), proc in runs.items():
+        stdout, stderr = proc.communicate(timeout=60)
+        assert proc.returncode == 0, stderr
+        assert stdout == f"{given or 'LOCALHOST'}\n", (name, given, stdout, stderr)
+
+
+def test_nodes_started_without_the_variable_run_on_localhost(tmp_path: Path) -> None:
+    """The real node processes, started with the variable unset, log the range they run with."""
+    procs = []
+    try:
+        for exe in NODES:
+            log = tmp_path / f"{exe}.log"
+            argv = [str(BIN / exe), "--ros-args", "--params-file", EXAMPLE]
+            procs.append((exe, log, subprocess.Popen(argv, cwd=REPO, env=_env_without_range(),
+                                                      stdout=log.open("w"), stderr=subprocess.STDOUT)))
+        line = f"discovery: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, ROS_DOMAIN_ID={ENV['ROS_DOMAIN_ID']}"
+        deadline = time.monotonic() + 60.0
+        while not all(line in log.read_text() for _, log, _ in procs):
+            assert time.monotonic() < deadline, [log.read_text() for _, log, _ in procs]
+            time.sleep(0.05)
+    finally:
+        for _, _, proc in procs:
+            proc.send_signal(signal.SIGINT)
+        for exe, log, proc in procs:
+            assert proc.wait(timeout=10) == 0, log.read_text()
