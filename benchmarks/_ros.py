@@ -6,11 +6,12 @@ Processes get ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a private ``ROS_DO
 ``python benchmarks/_ros.py run {sim|controller} EXECUTOR [--code DIR] --ros-args ...`` runs the
 project's node with the chosen executor loop - the nodes themselves are not modified:
 
-- ``single``: the node's own ``main`` (``ptsmc_ros.parameters.run_node``: a
-  SingleThreadedExecutor ``spin_once(timeout_sec=0.1)`` loop), what the console scripts run;
-- ``spin``: a SingleThreadedExecutor's ``spin()`` (no timeout: no timer per wait);
-- ``events``: rclpy's experimental EventsExecutor in a ``spin_once`` loop (its ``spin()`` never
-  runs a Python callback in rclpy 7.1.6, see :func:`spin`).
+- ``events``: the node's own ``main`` (``ptsmc_ros.parameters.run_node``: rclpy's experimental
+  EventsExecutor in a ``spin_once(timeout_sec=0.1)`` loop; its ``spin()`` never runs a Python
+  callback in rclpy 7.1.6, see :func:`spin`), what the console scripts run;
+- ``single``: a SingleThreadedExecutor in the same ``spin_once`` loop (the nodes' loop before
+  issue 6; ``PTSMC_EXECUTOR=single`` selects it in the console scripts too);
+- ``spin``: a SingleThreadedExecutor's ``spin()`` (no timeout: no timer per wait).
 
 ``--code DIR`` puts DIR first on ``sys.path``: its ``ptsmc_ros`` / ``sim_robot_node`` packages
 replace the working tree's (before/after comparisons of the nodes in one benchmark run).
@@ -86,8 +87,8 @@ def processes(commands: list[list[str]], log_dir: str | None = None):
 
 def node_command(which: str, executor: str, extra: list[str], code: str | None = None) -> list[str]:
     """The command line of the sim or controller node with ``executor``: the console script
-    for "single" (what users run), this module's runner otherwise or with ``code``."""
-    if executor == "single" and code is None:
+    for "events" (what users run), this module's runner otherwise or with ``code``."""
+    if executor == "events" and code is None:
         script = "sim_robot_node" if which == "sim" else "ptsmc_controller"
         return [os.path.join(BIN, script), "--ros-args", "--params-file", PARAMS, *extra]
     return [sys.executable, os.path.abspath(__file__), "run", which, executor,

@@ -8,9 +8,9 @@ the CPU time (user + system, /proc/PID/stat) each node process spends per contro
 the same window - less sensitive than the rate to other load on the machine.
 Comparison, in the same run: the same JointState -> Float64MultiArray round trip between two
 tiny rclpy processes with no computation (``_pingpong.py``, same topics and QoS) and the same
-executor loop. Measured per executor loop (``_ros.py``): ``single`` = the nodes' own ``main``
-(a SingleThreadedExecutor ``spin_once`` loop), ``events`` = rclpy's EventsExecutor (the same
-node classes), optionally ``spin`` = ``SingleThreadedExecutor.spin()``.
+executor loop. Measured per executor loop (``_ros.py``): ``events`` = the nodes' own ``main``
+(rclpy's EventsExecutor in a ``spin_once`` loop), ``single`` = a SingleThreadedExecutor in the
+same loop (the same node classes), optionally ``spin`` = ``SingleThreadedExecutor.spin()``.
 
 ``--rounds R`` alternates floor and lockstep R times per executor (medians); ``--baseline DIR``
 also measures, interleaved in the same run, the nodes with DIR's ``ptsmc_ros`` /
@@ -151,7 +151,7 @@ def measure(kind: str, seconds: float, round_trips: int, rounds: int, log_dir: s
 
 
 def run(seconds: float = 6.0, round_trips: int = 3000, log_dir: str | None = None, rounds: int = 1,
-        executors: tuple[str, ...] = ("single", "events"), baseline: str | None = None,
+        executors: tuple[str, ...] = ("events", "single"), baseline: str | None = None,
         code: str | None = None) -> dict:
     res: dict = {"name": "ros_lockstep", "rounds": rounds, "baseline": baseline, "code": code}
     for kind in executors:
@@ -187,7 +187,7 @@ def main(argv=None) -> None:
     ap.add_argument("--seconds", type=float, default=6.0, help="wall seconds of lockstep measured per executor")
     ap.add_argument("--round-trips", type=int, default=3000)
     ap.add_argument("--rounds", type=int, default=1, help="alternated floor/lockstep measurements per executor")
-    ap.add_argument("--executors", nargs="+", choices=EXECUTORS, default=["single", "events"])
+    ap.add_argument("--executors", nargs="+", choices=EXECUTORS, default=["events", "single"])
     ap.add_argument("--baseline", default=None, help="a tree whose ptsmc_ros / sim_robot_node to compare against")
     ap.add_argument("--code", default=None,
                     help="measure this tree's ptsmc_ros / sim_robot_node, not the working tree's")
