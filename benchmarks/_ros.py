@@ -137,7 +137,8 @@ def _run_node(which: str, executor_kind: str, args: list[str]) -> None:
     from rclpy.signals import SignalHandlerOptions
 
     module = _node_module(which)
-    if executor_kind == "single":  # the console script's own loop
+    if executor_kind in ("single", "events"):  # the console script's own loop, with that executor
+        os.environ["PTSMC_EXECUTOR"] = executor_kind  # ptsmc_ros.parameters.EXECUTOR_ENV
         module.main(args)
         return
     cls = module.SimRobot if which == "sim" else module.PTSMCControllerNode
