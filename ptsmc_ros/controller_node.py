@@ -77,7 +77,8 @@ from ptsmc_core.robot_control.factory import apply_values, controller_kind, make
 from ptsmc_core.robot_control.schema import ROBOT_CONTROL_SCHEMA  # noqa: E402
 from ptsmc_core.schema import NONNEGATIVE, POSITIVE, Field, Schema  # noqa: E402
 from ptsmc_ros.parameters import (  # noqa: E402
-    ConfigError, SchemaParameters, build_robot_model, robot_fields, run_node)
+    ConfigError, SchemaParameters, build_robot_model, robot_fields)
+from ptsmc_ros.process import run_node  # noqa: E402
 
 NODE_NAME = "ptsmc_controller"
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

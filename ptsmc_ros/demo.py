@@ -47,7 +47,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_srvs.srv import SetBool  # noqa: E402
 
 from ptsmc_core import metrics as M  # noqa: E402
-from ptsmc_ros.parameters import PUBLISH_COUNTS_ENV, discovery_settings, make_executor  # noqa: E402
+from ptsmc_ros.process import PUBLISH_COUNTS_ENV, discovery_settings, make_executor  # noqa: E402
 
 if TYPE_CHECKING:
     from ptsmc_core.sim.robot import RobotRun

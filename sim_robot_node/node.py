@@ -81,7 +81,8 @@ from ptsmc_core.disturbances import Step, Window  # noqa: E402
 from ptsmc_core.robot_control.schema import per_joint  # noqa: E402
 from ptsmc_core.sim.robot import PlantDiverged, PlantStepper  # noqa: E402
 from ptsmc_ros.parameters import (  # noqa: E402
-    ConfigError, SchemaParameters, build_robot_model, run_node)
+    ConfigError, SchemaParameters, build_robot_model)
+from ptsmc_ros.process import run_node  # noqa: E402
 from sim_robot_node.schema import SIM_SCHEMA, make_sim_disturbance, n_sub  # noqa: E402
 
 NODE_NAME = "sim_robot"

@@ -1,0 +1,262 @@
+"""A node process: checked params files, start-up, signals and shutdown (both entry points).
+
+:func:`run_node` is the body of ``ptsmc_controller`` and ``sim_robot_node``: it checks the
+``--params-file`` files before rcl does (one clear line instead of rcl's error, or of a file rcl
+silently ignores), initialises rclpy, builds the node (a :class:`ConfigError` becomes one line on
+stderr and status 2), spins it on the EventsExecutor until SIGINT/SIGTERM, reports what it
+published and shuts down in order (status 0, well within 2 s of the signal).
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import sys
+import threading
+from pathlib import Path
+from typing import Any, Callable, Mapping, NoReturn, Sequence
+
+import yaml
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation
+from rclpy.logging import LoggingSeverity, get_logger_level, set_logger_level
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.signals import SignalHandlerOptions
+
+from ptsmc_ros.parameters import ConfigError
+
+
+def exit_on_config_error(node_name: str, error: Exception | str) -> NoReturn:
+    """Print ``<node>: invalid configuration: <reason>`` on stderr and exit with status 2."""
+    print(f"{node_name}: invalid configuration: {str(error).splitlines()[0]}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+# -- params files given on the command line ---------------------------------------------------
+_PARAMS_SHAPE = "must map node names to {ros__parameters: {name: value}}"
+
+
+def params_file_args(argv: Sequence[str]) -> list[str]:
+    """The ``--params-file`` paths among the ``--ros-args`` of ``argv``."""
+    files, ros = [], False
+    it = iter(argv)
+    for arg in it:
+        if arg == "--ros-args":
+            ros = True
+        elif arg == "--":
+            ros = False
+        elif ros and arg == "--params-file":
+            files.append(next(it, ""))
+    return files
+
+
+def _kind(value: Any) -> str:
+    return {bool: "bool", int: "integer", float: "double", str: "string"}.get(type(value), type(value).__name__)
+
+
+def _check_parameters(where: str, params: Mapping[Any, Any], prefix: str = "") -> str | None:
+    for key, value in params.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            err = _check_parameters(where, value, f"{name}.")
+            if err:
+                return err
+        elif value is None:
+            return f"{where}: parameter {name} has no value"
+        elif isinstance(value, list) and len({_kind(v) for v in value}) > 1:
+            kinds = " and ".join(sorted({_kind(v) for v in value}))
+            return (f"{where}: {name} = {value!r} mixes {kinds} elements: an array parameter has one type "
+                    "(write 1.0, not 1, in a double array)")
+    return None
+
+
+def _check_sections(path: str, mapping: Mapping[Any, Any], keys: tuple[str, ...] = ()) -> str | None:
+    for key, value in mapping.items():
+        where = "/".join((*keys, str(key)))
+        if key == "ros__parameters":
+            if not isinstance(value, dict):
+                return f"params file {path}: {where} = {value!r} must be a mapping of parameter names to values"
+            err = _check_parameters(f"params file {path}: {'/'.join(keys)}", value)
+        elif isinstance(value, dict) and value:
+            err = _check_sections(path, value, (*keys, str(key)))
+        else:
+            return (f"params file {path}: {where} = {value!r} is not inside a ros__parameters mapping "
+                    f"(the file {_PARAMS_SHAPE})")
+        if err:
+            return err
+    return None
+
+
+def check_params_file(path: str) -> str | None:
+    """Why rcl would refuse (or silently ignore) the params file ``path``, in one line; None if fine.
+
+    rcl parses ``--params-file`` itself, inside ``rclpy.init``: its errors are long, carry C source
+    locations and come with an extra ERROR log line; a file that is a YAML scalar or a node section
+    without ``ros__parameters`` it accepts and ignores. This check runs first, with PyYAML.
+    """
+    try:
+        text = Path(path).read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        return f"params file {path!r} cannot be read: {getattr(exc, 'strerror', None) or exc}"
+    try:
+        content = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        return f"params file {path}: invalid YAML{where}: {problem}"
+    if not isinstance(content, dict) or not content:
+        what = "is empty" if content in (None, {}) else f"holds a {_kind(content)} ({str(content)[:80]!r})"
+        return f"params file {path} {what}: it {_PARAMS_SHAPE}"
+    return _check_sections(path, content)
+
+
+def _rcl_reason(exc: Exception) -> str:
+    """rcl's init error on one line, without its C source locations."""
+    return re.sub(r",? at /\S+:\d+", "", str(exc).splitlines()[0]).strip()
+
+
+def _init(args: list[str] | None) -> None:
+    """``rclpy.init`` with rcl's own "Failed to parse global arguments" ERROR line muted (the
+    caller prints the reason); a ``--log-level rcl:=...`` of the user still applies."""
+    set_logger_level("rcl", LoggingSeverity.FATAL)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    if get_logger_level("rcl") == LoggingSeverity.FATAL:
+        set_logger_level("rcl", LoggingSeverity.UNSET)
+
+
+# -- start-up and shutdown of a node process -------------------------------------------------
+#: If set, a node process writes ``{topic: messages published}`` as JSON to this path at exit
+#: and waits for a second signal before it leaves the graph (see :func:`run_node`).
+PUBLISH_COUNTS_ENV = "PTSMC_PUBLISH_COUNTS"
+#: Supervised shutdown: wall time the node keeps its participant after reporting, at most.
+LINGER_MAX = 5.0
+
+
+def count_publishes() -> dict[Publisher, int]:
+    """From now on, count the messages published by every rclpy ``Publisher`` of this process.
+
+    Patched on the class, so that a bound ``publish`` kept by a node (or a publisher created
+    later) counts too; one dict update per message.
+    """
+    counts: dict[Publisher, int] = {}
+    publish = Publisher.publish
+
+    def counted(self: Publisher, msg: Any) -> None:
+        publish(self, msg)
+        counts[self] = counts.get(self, 0) + 1
+    Publisher.publish = counted  # type: ignore[method-assign]
+    return counts
+
+
+def discovery_settings() -> str:
+    """The DDS discovery environment of this process, as logged at start."""
+    names = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_DOMAIN_ID")
+    return ", ".join(f"{name}={os.environ[name]}" for name in names if os.environ.get(name))
+
+
+def _report_publishes(node: Node, counts: Mapping[Publisher, int]) -> None:
+    by_topic: dict[str, int] = {}
+    for pub in node.publishers:
+        by_topic[pub.topic_name] = by_topic.get(pub.topic_name, 0) + counts.get(pub, 0)
+    node.get_logger().info("published: " + ", ".join(f"{t}={n}" for t, n in sorted(by_topic.items())))
+    path = os.environ.get(PUBLISH_COUNTS_ENV)
+    if path:
+        try:
+            tmp = Path(f"{path}.{os.getpid()}.tmp")  # whole or absent for a reader polling for it
+            tmp.write_text(json.dumps(dict(sorted(by_topic.items())), indent=1) + "\n")
+            os.replace(tmp, path)
+        except OSError as exc:
+            print(f"{node.get_name()}: cannot write {path}: {exc.strerror}", file=sys.stderr)
+
+
+#: ``single`` selects rclpy's SingleThreadedExecutor instead of the default EventsExecutor.
+EXECUTOR_ENV = "PTSMC_EXECUTOR"
+
+
+def make_executor(context: rclpy.Context | None = None):
+    """The nodes' executor: rclpy's EventsExecutor (issue 6: ~35-40 % less CPU per lockstep cycle
+    than the SingleThreadedExecutor, which rebuilds its wait set at every wake-up), driven by
+    ``spin_once`` (its ``spin()`` never runs a Python callback in rclpy 7.1.6);
+    ``$PTSMC_EXECUTOR=single`` falls back to the SingleThreadedExecutor."""
+    if os.environ.get(EXECUTOR_ENV, "events") == "single":
+        return SingleThreadedExecutor(context=context)
+    from rclpy.experimental import EventsExecutor
+
+    return EventsExecutor(context=context)
+
+
+def run_node(node_name: str, make_node: Callable[[], Node], args: list[str] | None = None,
+             fast_exit: bool = True) -> None:
+    """Entry-point body: check the params files, init, build the node (one line on stderr and
+    status 2 on a bad configuration), spin until SIGINT/SIGTERM, shut down in order (status 0).
+
+    rclpy's own signal handler shuts the context down from inside the handler, which under load
+    can race with a message being taken (segfaults or pybind11 errors at exit); here both signals
+    only set a flag that the spin loop checks between callbacks (at least every 0.1 s). Shutdown:
+    stop spinning, log ``published: <topic>=<count>, ...``, destroy the node, shut rclpy down and
+    destroy the context (the DDS participant: peers see the node leave at once).
+
+    Supervised (``$PTSMC_PUBLISH_COUNTS`` set, e.g. by ``ptsmc demo``): the counts also go to that
+    file as JSON, and the node then keeps its DDS participant until a second SIGINT/SIGTERM (at most
+    ``LINGER_MAX``): a sample still in flight to a recorder (shared-memory buffers belong to the
+    writer's participant, reliable repairs need the writer) is not lost; the supervisor sends the
+    second signal once its recorder has every message. A supervised node whose parent process died
+    stops by itself. (Waiting for acknowledgements instead would take up to Fast DDS's heartbeat
+    period, 3 s by default.)
+
+    ``fast_exit``: then end the process (status 0, stdio flushed) without the interpreter's module
+    teardown, which takes 0.3 s and more under load (numba/llvmlite, pinocchio) while nothing is
+    left to clean up; so the process exits well within 2 s of the signal.
+    """
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    for path in params_file_args(sys.argv if args is None else args):
+        reason = check_params_file(path)
+        if reason:
+            exit_on_config_error(node_name, reason)
+    try:
+        _init(args)
+    except rclpy_implementation.RCLError as exc:  # e.g. a malformed -p override
+        exit_on_config_error(node_name, _rcl_reason(exc))
+    counts = count_publishes()
+    try:
+        node = make_node()
+    except ConfigError as exc:
+        rclpy.try_shutdown()
+        exit_on_config_error(node_name, exc)
+    node.get_logger().info(f"discovery: {discovery_settings()}")
+    supervised = bool(os.environ.get(PUBLISH_COUNTS_ENV))
+    parent = os.getppid()
+    if supervised:
+        def orphaned() -> None:
+            if os.getppid() != parent:
+                stop.set()
+        node.create_timer(1.0, orphaned, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    executor = make_executor()
+    executor.add_node(node)
+    try:
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except ExternalShutdownException:
+        pass
+    finally:
+        executor.shutdown()
+        stop.clear()  # before the report: a second signal from now on ends the linger
+        _report_publishes(node, counts)
+        if supervised and parent == os.getppid():
+            stop.wait(LINGER_MAX)
+        context = node.context
+        node.destroy_node()
+        rclpy.try_shutdown()
+        del node, executor
+        context.destroy()
+    if fast_exit:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
