@@ -128,8 +128,9 @@ def _node_module(which: str):
 
 
 def _run_node(which: str, executor_kind: str, args: list[str]) -> None:
-    """As ``run_node``: SIGINT/SIGTERM only set a flag that the loop checks between callbacks
-    (rclpy's own handler shuts the context down under a running callback)."""
+    """"single"/"events": the node's own ``main`` with that executor. "spin": as ``run_node``
+    but with ``SingleThreadedExecutor.spin()``; SIGINT/SIGTERM set a flag that a watcher thread
+    turns into a shutdown (rclpy's own handler shuts the context down under a running callback)."""
     import threading
 
     import rclpy
@@ -150,12 +151,8 @@ def _run_node(which: str, executor_kind: str, args: list[str]) -> None:
     executor = make_executor(executor_kind)
     executor.add_node(node)
     try:
-        if executor_kind == "spin":  # spin() cannot check the flag: a watcher shuts down
-            threading.Thread(target=lambda: (stop.wait(), rclpy.try_shutdown()), daemon=True).start()
-            executor.spin()
-        else:
-            while not stop.is_set() and rclpy.ok():
-                executor.spin_once(timeout_sec=0.1)
+        threading.Thread(target=lambda: (stop.wait(), rclpy.try_shutdown()), daemon=True).start()
+        executor.spin()
     except ExternalShutdownException:
         pass
     finally:
