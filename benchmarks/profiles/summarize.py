@@ -8,8 +8,12 @@ share of samples under each of its lines -> callee.
 from __future__ import annotations
 
 import collections
+import os
 import re
 import sys
+
+#: the repository root, stripped from paths in the summaries
+_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))) + os.sep
 
 
 def load(path: str) -> list[tuple[list[str], int]]:
@@ -26,7 +30,7 @@ def short(frame: str) -> str:
     if not m:
         return frame
     func, path, _ = m.groups()
-    path = re.sub(r".*/site-packages/", "", path).replace("/work/main/", "")
+    path = re.sub(r".*/site-packages/", "", path).replace(_ROOT, "")
     return f"{func} ({path})"
 
 
