@@ -69,10 +69,11 @@ class CompiledTree:
         self.geo, self.ints = geo, ints
         self.gravity = np.array(model.gravity.linear, dtype=float)
         self._work = np.zeros((nj, _WCOL))  # scratch of the compiled calls (not thread-safe)
+        self._no_sines = np.zeros((0, 4, self.nv))
         # compile (or load from numba's cache) now, not in the middle of a real-time loop
         zeros = np.zeros(self.nv)
-        self.rk4(zeros, zeros, zeros, 1e-4, 1)
-        self.rk4(zeros, zeros, zeros, 1e-4, 1, sines=np.zeros((1, 4, self.nv)))
+        self.rk4(zeros, zeros, zeros, 1e-4, 1)  # (no disturbance = an empty sine table)
+        self.rk4(zeros, zeros, zeros, 1e-4, 1, d=np.zeros((3, self.nv)))
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """ddq = ABA(q, v, tau) (as ``pinocchio.aba``)."""
@@ -86,13 +87,13 @@ class CompiledTree:
         """``n_sub`` RK4 steps of ``h`` from time ``t0`` with ``tau`` held. The disturbance at
         t, t + h/2, t + h of each sub-step: ``d`` ((2 n_sub + 1, nv) values), or evaluated
         here from ``sines`` (a ``Term.sine_table()``), or none."""
-        if d is None:
+        use_sines = d is None  # no values: sines, or none (an empty table adds nothing)
+        if use_sines:
             d = _NO_VALUES
-        use_sines = sines is not None
-        if not use_sines:
+            if sines is None:
+                sines = self._no_sines
+        else:
             sines = _NO_SINES
-            if d.shape[0] == 0:
-                d = np.zeros((2 * n_sub + 1, self.nv))
         return _rk4(self.geo, self.ints, self.gravity, q, v, tau, float(h), int(n_sub), self._work,
                     float(t0), d, sines, use_sines)
 

@@ -133,15 +133,17 @@ def _integrator(plant: RobotModel, engine: str):
     fd = plant.forward_dynamics_fn()
 
     def interpreted(t0, q, v, tau, h, dist, n_sub, sines=None):
-        return _rk4_arrays(fd, t0, q, v, tau, h, dist, n_sub)
+        d = None if dist is None else _stage_disturbances(dist, t0, h, n_sub, q.shape[0])
+        return _rk4_arrays(fd, q, v, tau, h, d, n_sub)
 
     interpreted.engine = "pinocchio"
     return interpreted
 
 
 def _stage_disturbances(dist, t0: float, h: float, n_sub: int, nv: int) -> np.ndarray:
-    """The disturbance at the RK stage times of ``n_sub`` sub-steps, as :func:`_rk4_arrays`
-    evaluates it: rows t0, then t + h/2 and t + h of each sub-step (t = t0 + j h)."""
+    """The disturbance at the RK stage times of ``n_sub`` sub-steps, for either engine: rows t0,
+    then t + h/2 and t + h of each sub-step (t = t0 + j h); a sub-step's end is the next one's
+    start."""
     half = 0.5 * h
     d = np.empty((2 * n_sub + 1, nv))
     d[0] = dist(t0)
@@ -181,19 +183,18 @@ class _RecentValues:
         return value
 
 
-def _rk4_arrays(fd, t0: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, dist, n_sub: int):
+def _rk4_arrays(fd, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, d: np.ndarray | None, n_sub: int):
+    """``n_sub`` classical RK4 steps around ``fd`` with ``tau`` held; ``d``: the disturbance at
+    the stage times (:func:`_stage_disturbances`), or None."""
     half = 0.5 * h
     sixth = h / 6.0
-    d_end = None
     for j in range(n_sub):
-        t = t0 + j * h
-        if dist is None:
+        if d is None:
             u1 = u2 = u4 = tau
         else:
-            u1 = tau + (dist(t) if d_end is None else d_end)
-            u2 = tau + dist(t + half)
-            d_end = dist(t + h)
-            u4 = tau + d_end
+            u1 = tau + d[2 * j]
+            u2 = tau + d[2 * j + 1]
+            u4 = tau + d[2 * j + 2]
         a1 = fd(q, v, u1)
         q2 = q + half * v
         v2 = v + half * a1
