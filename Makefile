@@ -4,11 +4,11 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 # compile the numba kernels once (~10 s after an install or a kernel edit; < 1 s when cached)
-WARM   := $(PY) -c "from ptsmc_core.jit import warm_up; print(f'numba kernels ready in {warm_up():.1f} s')"
+WARM   := $(PY) -m ptsmc_core.warmup
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: demo test soak install reproduce bench clean
+.PHONY: demo test lint soak install reproduce bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -23,8 +23,12 @@ demo: $(STAMP)
 	$(VENV)/bin/ptsmc demo --scenario example4 --out out/demo
 
 test: $(STAMP)
+	$(VENV)/bin/ruff check .
 	$(WARM)
 	$(PY) -m pytest -q -n 2 --dist loadfile
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
 
 # the soak run (deselected by make test): 60 s of sim time in lockstep at 1 kHz (Example 4), a live
 # parameter change every second; no missed step, bounded RSS, no warning (~1-2 min here).

@@ -6,7 +6,7 @@ Processes get ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a private ``ROS_DO
 ``python benchmarks/_ros.py run {sim|controller} EXECUTOR [--code DIR] --ros-args ...`` runs the
 project's node with the chosen executor loop - the nodes themselves are not modified:
 
-- ``events``: the node's own ``main`` (``ptsmc_ros.process.run_node``: rclpy's experimental
+- ``events``: the node's own ``main`` (``ptsmc_ros.runtime.process.run_node``: rclpy's experimental
   EventsExecutor in a ``spin_once(timeout_sec=0.1)`` loop; its ``spin()`` never runs a Python
   callback in rclpy 7.1.6, see :func:`spin`), what the console scripts run;
 - ``single``: a SingleThreadedExecutor in the same ``spin_once`` loop (the nodes' loop before
@@ -123,7 +123,7 @@ def _node_module(which: str):
     if which == "sim":
         import sim_robot_node.node as module
     else:
-        import ptsmc_ros.controller_node as module
+        import ptsmc_ros.controller.node as module
     return module
 
 
@@ -139,7 +139,7 @@ def _run_node(which: str, executor_kind: str, args: list[str]) -> None:
 
     module = _node_module(which)
     if executor_kind in ("single", "events"):  # the console script's own loop, with that executor
-        os.environ["PTSMC_EXECUTOR"] = executor_kind  # ptsmc_ros.process.EXECUTOR_ENV
+        os.environ["PTSMC_EXECUTOR"] = executor_kind  # ptsmc_ros.runtime.process.EXECUTOR_ENV
         module.main(args)
         return
     cls = module.SimRobot if which == "sim" else module.PTSMCControllerNode

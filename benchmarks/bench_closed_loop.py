@@ -19,17 +19,16 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import numpy as np
+from _common import emit, log, median, summary
 from scipy.integrate import solve_ivp
 
-from _common import emit, log, median, summary
-
 from ptsmc_core.disturbances import example3_disturbance
+from ptsmc_core.paper import DT, EXAMPLE3_GAINS, Q0_TWO_LINK, T_END
 from ptsmc_core.params import EXAMPLE3_PARAMS
 from ptsmc_core.references import ExponentialReference
-from ptsmc_core.reproduce.robot_examples import DT, EXAMPLE3_GAINS, Q0_TWO_LINK, T_END
 from ptsmc_core.robot_control.factory import make_controller
 from ptsmc_core.robots import RobotSpec, robot_pair
-from ptsmc_core.sim.robot import simulate_robot
+from ptsmc_core.sim.loop import simulate_robot
 
 
 def _setup():

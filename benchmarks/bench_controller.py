@@ -18,12 +18,11 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import numpy as np
 import pinocchio as pin
-
 from _common import batch_timer, emit, interleaved, log, median, summary
 
+from ptsmc_core.paper import EXAMPLE4_GAINS
 from ptsmc_core.params import EXAMPLE3_PARAMS
 from ptsmc_core.references import ExponentialReference, HoldReference
-from ptsmc_core.reproduce.robot_examples import EXAMPLE4_GAINS
 from ptsmc_core.robot_control.base import RefSample
 from ptsmc_core.robot_control.factory import make_controller
 from ptsmc_core.robots import RobotSpec, build_robot, robot_pair
@@ -73,7 +72,8 @@ def run(rounds: int = 41, batch: int = 2000) -> dict:
     _, two_link = robot_pair(RobotSpec("two_link"), RobotSpec("two_link_nominal"))
     panda = build_robot("panda", inertia_scale=1.2)
     two = measure(two_link, ExponentialReference(), rounds, batch)
-    log(f"controller two-link: update {two['update_us']:.2f} us, floor {two['floor_us']:.2f} us, ratio {two['ratio']:.2f}")
+    log(f"controller two-link: update {two['update_us']:.2f} us, floor {two['floor_us']:.2f} us, "
+        f"ratio {two['ratio']:.2f}")
     pan = measure(panda, HoldReference(panda.home + 0.1), rounds, max(200, batch // 2))
     log(f"controller panda: update {pan['update_us']:.2f} us, floor {pan['floor_us']:.2f} us, ratio {pan['ratio']:.2f}")
     line = summary(

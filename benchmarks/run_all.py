@@ -17,13 +17,12 @@ import traceback
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from _common import ROOT, log, machine
-
 import bench_closed_loop
 import bench_controller
 import bench_montecarlo
 import bench_ros_lockstep
 import bench_ros_realtime
+from _common import ROOT, log, machine
 
 UNITS = {"controller_update": "us", "closed_loop_rtf": "sim s/wall s", "montecarlo": "runs/s",
          "ros_lockstep": "sim s/wall s", "ros_realtime": "ms p50 latency"}

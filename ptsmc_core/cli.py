@@ -10,9 +10,11 @@ import importlib
 import json
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
+from .jsonable import jsonable
 from .reproduce.progress import Progress
 
 #: experiment -> (module, function) under ptsmc_core.reproduce
@@ -48,7 +50,8 @@ def summarize(result: dict[str, Any]) -> str:
         return table(
             [[r["figure"], r["x0"], r["Tc"], r["settling_time"], r.get("predicted_settling_time"),
               r["reaching_time"], r.get("relative_change"), r["saturated"]] for r in result["runs"]],
-            ["figure", "x0", "Tc (s)", "settling (s)", "B5 prediction (s)", "reaching (s)", "rel. change (finer step)", "saturated"],
+            ["figure", "x0", "Tc (s)", "settling (s)", "B5 prediction (s)", "reaching (s)",
+             "rel. change (finer step)", "saturated"],
         )
     if name == "example2":
         return table(
@@ -58,27 +61,10 @@ def summarize(result: dict[str, Any]) -> str:
     if "table2_markdown" in result:
         return result["table2_markdown"]
     rows = []
-    for key, c in result["controllers"].items():
+    for c in result["controllers"].values():
         for j, m in enumerate(c["joints"], start=1):
             rows.append([c["label"], j, m["ts"], m["e_ss"], m["tau_max"], m["iae"], m["eci"]])
     return table(rows, ["controller", "joint", "ts (s)", "e_ss (rad)", "tau_max (N m)", "IAE", "ECI"])
-
-
-def _json_default(o: Any) -> Any:
-    if hasattr(o, "tolist"):
-        return o.tolist()
-    return str(o)
-
-
-def _sanitize(x: Any) -> Any:
-    """inf/nan -> None so the JSON is standard."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _sanitize(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_sanitize(v) for v in x]
-    return x
 
 
 def run_experiment(name: str, out: Path, progress: Progress) -> dict[str, Any]:
@@ -94,7 +80,7 @@ def reproduce(args: argparse.Namespace) -> int:
     for name in names:
         out = Path(args.out) / name if len(names) > 1 else Path(args.out)
         print(f"== {name} -> {out}", flush=True)
-        res = _sanitize(run_experiment(name, out, progress))
+        res = jsonable(run_experiment(name, out, progress))
         results.append(res)
         print(summarize(res))
         for fig in res.get("figures", []):
@@ -103,7 +89,7 @@ def reproduce(args: argparse.Namespace) -> int:
     if args.json:
         payload = results[0] if len(results) == 1 else {"experiments": results}
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(payload, indent=2, default=_json_default))
+        Path(args.json).write_text(json.dumps(payload, indent=2))
         print(f"json: {args.json}")
     return 0
 

@@ -38,7 +38,7 @@ class ControlOutput(tuple):
     """``(u, s, s_a)``, unpackable as a 3-tuple, plus ``saturated``: True
     (per element) where a documented cap was active."""
 
-    def __new__(cls, u: Any, s: Any, s_a: Any, saturated: Any) -> "ControlOutput":
+    def __new__(cls, u: Any, s: Any, s_a: Any, saturated: Any) -> ControlOutput:
         obj = super().__new__(cls, (u, s, s_a))
         obj.saturated = saturated
         return obj

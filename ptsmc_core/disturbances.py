@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from typing import Any, Protocol, Sequence
+from collections.abc import Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -44,10 +45,10 @@ class Term(ABC):
         :meth:`__call__` does; None otherwise."""
         return None
 
-    def __add__(self, other: Disturbance) -> "Sum":
+    def __add__(self, other: Disturbance) -> Sum:
         return Sum(self, other)
 
-    def __radd__(self, other: Any) -> "Sum":
+    def __radd__(self, other: Any) -> Sum:
         if isinstance(other, (int, float)) and other == 0:  # sum([...]) starts from 0
             return Sum(self)
         return Sum(other, self)

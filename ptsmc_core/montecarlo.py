@@ -22,7 +22,7 @@ to the serial ones: each case carries everything that defines it (its seed, mode
 initial state) and the simulation is deterministic. Dask is an optional extra
 (``pip install 'ptsmc[dist]'``); nothing here imports it unless asked to.
 
-The set-up is Example 3's (``ptsmc_core.reproduce.robot_examples``): nominal model
+The set-up is Example 3's (:mod:`ptsmc_core.paper`): nominal model
 TWO_LINK_NOMINAL, exponential reference, Example 3 disturbance, Theorem 2 gains, dt = 1e-4 s,
 with the true plant's masses and rotor inertias each scaled by a random factor in
 [1 - model_error, 1 + model_error] and the initial state perturbed around q0 = (-1, 0), dq0 = 0.
@@ -34,15 +34,19 @@ import math
 import multiprocessing
 import os
 import time
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
 from . import metrics as M
 from .disturbances import example3_disturbance
+from .paper import CONTROLLERS, EXAMPLE3_PARAMS, Q0_TWO_LINK
 from .references import ExponentialReference
+from .robot_control.factory import make_controller
 from .robots import TWO_LINK_TRUE, RobotSpec, build_robot
+from .sim.loop import simulate_robot
 
 #: The two-link parameters that the model error perturbs.
 PERTURBED = ("m1", "m2", "I1", "I2")
@@ -54,7 +58,7 @@ class MonteCarloCase:
 
     ``plant_params``: (name, value) overrides of TWO_LINK_TRUE (see
     :class:`ptsmc_core.robots.TwoLinkParams`); ``controller``: a key of
-    ``robot_examples.CONTROLLERS`` ("proposed", "proposed_adaptive", "nftsmc", ...).
+    ``ptsmc_core.paper.CONTROLLERS`` ("proposed", "proposed_adaptive", "nftsmc", ...).
     ``seed`` and ``index`` record where the case was drawn from (:func:`sample_cases`).
     """
 
@@ -94,8 +98,6 @@ def sample_cases(
             raise ValueError(f"{name} = {value} must be finite and >= 0")
     if model_error >= 1.0:
         raise ValueError(f"model_error = {model_error} must be < 1 (parameters stay positive)")
-    from .reproduce.robot_examples import CONTROLLERS, Q0_TWO_LINK
-
     if controller not in CONTROLLERS:
         raise ValueError(f"controller = {controller!r} must be one of {', '.join(CONTROLLERS)}")
     cases = []
@@ -116,10 +118,6 @@ def run_case(case: MonteCarloCase) -> dict[str, Any]:
     A diverging run is stopped and flagged (``diverged``), not raised. ``wall_time_s`` is
     the only field that differs between repeated runs of the same case.
     """
-    from .reproduce.robot_examples import CONTROLLERS, EXAMPLE3_PARAMS
-    from .robot_control.factory import make_controller
-    from .sim.robot import simulate_robot
-
     plant = build_robot(RobotSpec("two_link", params=dict(case.plant_params)))
     nominal = build_robot("two_link_nominal")
     kind, values = CONTROLLERS[case.controller]

@@ -7,7 +7,8 @@ hold, a user function and sampled data (cubic spline, held at the ends), plus
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Protocol, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol
 
 import numpy as np
 from scipy.interpolate import BPoly, CubicHermiteSpline, CubicSpline
@@ -104,7 +105,8 @@ class SinusoidReference:
             arrays = np.broadcast_arrays(_vec(amplitude), _vec(omega), _vec(phase), _vec(offset))
         except ValueError:
             raise ValueError(
-                f"amplitude {amplitude!r}, omega {omega!r}, phase {phase!r}, offset {offset!r} have incompatible lengths"
+                f"amplitude {amplitude!r}, omega {omega!r}, phase {phase!r}, offset {offset!r} "
+                "have incompatible lengths"
             ) from None
         self.amplitude, self.omega, self.phase, self.offset = (a.copy() for a in arrays)
 

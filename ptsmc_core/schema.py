@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any
 
 #: Field kinds, named as ROS 2 parameter types.
 KINDS = ("double", "integer", "bool", "string", "double_array", "string_array")
@@ -201,7 +202,7 @@ class Schema:
     rules: list[Rule] = field(default_factory=list)
 
     @classmethod
-    def of(cls, fields: Sequence[Field], rules: Sequence[Rule] = ()) -> "Schema":
+    def of(cls, fields: Sequence[Field], rules: Sequence[Rule] = ()) -> Schema:
         s = cls()
         for f in fields:
             if f.name in s.fields:
@@ -210,7 +211,7 @@ class Schema:
         s.rules.extend(rules)
         return s
 
-    def __add__(self, other: "Schema") -> "Schema":
+    def __add__(self, other: Schema) -> Schema:
         return Schema.of([*self.fields.values(), *other.fields.values()], [*self.rules, *other.rules])
 
     def __contains__(self, name: str) -> bool:
@@ -276,7 +277,9 @@ class Schema:
         return out
 
     # -- generated artefacts --------------------------------------------------
-    def markdown_table(self, *, title_cols: tuple[str, ...] = ("parameter", "type", "default", "constraints", "description")) -> str:
+    def markdown_table(
+        self, *, title_cols: tuple[str, ...] = ("parameter", "type", "default", "constraints", "description"),
+    ) -> str:
         rows = ["| " + " | ".join(title_cols) + " |", "|" + "---|" * len(title_cols)]
         for f in self.fields.values():
             unit = f" [{f.unit}]" if f.unit else ""

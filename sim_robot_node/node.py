@@ -6,7 +6,7 @@ external torque at the state's time); applies ``/effort_controller/commands``
 (Float64MultiArray, order = ``joints``). ``/clock`` and ``~/disturbance`` are published (one per
 state, as ``/joint_states``) only while they have a subscriber (``get_subscription_count()``
 checked at every state: a publication nobody has matched reaches nobody); ``~/disturbance`` and
-``/diagnostics`` go without rclpy's default QoS-event handlers (``_NO_EVENTS``).
+``/diagnostics`` go without rclpy's default QoS-event handlers (:func:`ptsmc_ros.runtime.diagnostics.no_events`).
 
 Modes:
 
@@ -56,36 +56,27 @@ resume).
 """
 from __future__ import annotations
 
-import os
+import math
+import time
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+from trajectory_msgs.msg import JointTrajectory
 
-import math  # noqa: E402
-import time  # noqa: E402
-from typing import Any, Mapping  # noqa: E402
+from ptsmc_core.disturbances import Step, Window
+from ptsmc_core.scenario import SIM_NODE, SIM_SCHEMA, SimConfig
+from ptsmc_core.sim.plant import PlantDiverged
+from ptsmc_ros.runtime.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, Status, fmt_stamp, no_events
+from ptsmc_ros.runtime.parameters import SchemaParameters
+from ptsmc_ros.runtime.process import run_node
 
-import numpy as np  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
-from rclpy.clock import Clock, ClockType  # noqa: E402
-from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.time import Time  # noqa: E402
-from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-from std_srvs.srv import SetBool, Trigger  # noqa: E402
-from trajectory_msgs.msg import JointTrajectory  # noqa: E402
-
-from ptsmc_core.disturbances import Step, Window  # noqa: E402
-from ptsmc_core.robot_control.schema import per_joint  # noqa: E402
-from ptsmc_core.sim.robot import PlantDiverged, PlantStepper  # noqa: E402
-from ptsmc_ros.parameters import (  # noqa: E402
-    ConfigError, SchemaParameters, build_robot_model)
-from ptsmc_ros.process import run_node  # noqa: E402
-from sim_robot_node.schema import SIM_SCHEMA, make_sim_disturbance, n_sub  # noqa: E402
-
-NODE_NAME = "sim_robot"
 #: Reliable like every ROS driver (REP 2003); a deep history so that a recorder that falls
 #: behind for a moment (rclpy stalls of ~0.1 s) loses nothing.
 STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -95,31 +86,20 @@ RESET_QUIET = 0.1  # lockstep: wall time between ~/reset and the new first state
 MAX_CATCH_UP = 10  # realtime: control periods integrated per timer tick at most
 
 
-def _NO_EVENTS() -> PublisherEventCallbacks:
-    """No QoS-event handlers (rclpy's default: an "incompatible QoS" and an "incompatible type"
-    warning, two waitables that the executor re-adds to its wait set at every wake-up). For
-    output-only topics: a subscriber asking for incompatible QoS still gets its own warning."""
-    return PublisherEventCallbacks(use_default_callbacks=False)
-
-
 class SimRobot(Node):
     """The plant: state, clamp and time grid from :class:`PlantStepper`, I/O over ROS."""
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        self.params = SchemaParameters(self, SIM_SCHEMA, check=self._check)
+        super().__init__(SIM_NODE)
+        self.params = SchemaParameters(self, SIM_SCHEMA, check=lambda v: self.config.check(v))
         v = self.params.values
-        self.robot = build_robot_model(v)
+        self.config = SimConfig.from_values(v)
+        self.robot = self.config.plant
         self.n = self.robot.nv
         self.joint_names = list(self.robot.joint_names)
-        reason = self._check(v)
-        if reason:
-            raise ConfigError(reason)
         self._runtime: list[Window] = []  # ~/apply_joint_effort
-        self._base = make_sim_disturbance(v["disturbance"], self.n)  # the parameter's
-        self.stepper = PlantStepper(
-            self.robot, *self._initial_state(v), dt=v["dt_control"], n_sub=n_sub(v),
-            disturbance=self._base, effort_limit=self._effort_limit(v))
+        self._base = self.config.disturbance()  # the parameter's
+        self.stepper = self.config.stepper(self._base)
         self._applied = self.params.version
         self.lockstep = v["mode"] == "lockstep"
         self.paused = v["start_paused"]
@@ -144,7 +124,7 @@ class SimRobot(Node):
 
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", STATE_QOS)
         self._state_pub = self.create_publisher(JointState, "/joint_states", STATE_QOS)
-        self._dist_pub = self.create_publisher(JointState, "~/disturbance", STATE_QOS, event_callbacks=_NO_EVENTS())
+        self._dist_pub = self.create_publisher(JointState, "~/disturbance", STATE_QOS, event_callbacks=no_events())
         # reused messages: publish() serializes at the call
         self._state_msg = JointState(name=self.joint_names)
         self._clock_msg = ClockMsg()
@@ -154,8 +134,7 @@ class SimRobot(Node):
         self.create_subscription(JointTrajectory, "~/apply_joint_effort", self._on_apply_effort, COMMAND_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=_NO_EVENTS())
-        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        DiagnosticsPublisher(self, "plant", self.robot.label, self._diagnostics)
         if self.lockstep:
             self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=steady)
         else:
@@ -163,38 +142,17 @@ class SimRobot(Node):
             self._timer = self.create_timer(v["dt_control"] / v["real_time_factor"], self._tick, clock=steady)
         self.get_logger().info(
             f"{self.robot.label}: joints {self.joint_names}, {v['mode']}, dt_control = {v['dt_control']:g} s, "
-            f"{n_sub(v)} RK4 steps of {v['dt_plant']:g} s" + (", paused" if self.paused else ""))
+            f"{self.config.n_sub} RK4 steps of {v['dt_plant']:g} s" + (", paused" if self.paused else ""))
 
     # -- parameters ---------------------------------------------------------------------------
-    def _initial_state(self, v: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-        q0 = np.array(v["q0"] or self.robot.home, dtype=float)
-        dq0 = np.array(v["dq0"] or np.zeros(self.n), dtype=float)
-        return q0, dq0
-
-    def _check(self, v: Mapping[str, Any]) -> str | None:
-        """Node-level checks of a candidate parameter set (lengths, buildable disturbance)."""
-        for name in ("q0", "dq0"):
-            if v[name] and len(v[name]) != self.n:
-                return f"{name} has {len(v[name])} elements, must have one per joint ({self.n}: {self.joint_names})"
-        try:
-            if v["effort_limit"]:
-                per_joint("effort_limit", v["effort_limit"], self.n, positive=True)
-            make_sim_disturbance(v["disturbance"], self.n)
-        except ValueError as exc:
-            return str(exc)
-        return None
-
-    def _effort_limit(self, v: Mapping[str, Any]) -> np.ndarray:
-        return per_joint("effort_limit", v["effort_limit"] or self.robot.effort_limit, self.n, positive=True)
-
     def _refresh(self) -> None:
         """Take the current parameter snapshot if it changed (at the start of a step)."""
         if self.params.version != self._applied:
             self._applied = self.params.version
             v = self.params.values
-            self._base = make_sim_disturbance(v["disturbance"], self.n)
+            self._base = self.config.disturbance(v)
             self._sync_disturbance()
-            self.stepper.effort_limit = self._effort_limit(v)
+            self.stepper.effort_limit = self.config.effort_limit(v)
 
     def _sync_disturbance(self) -> None:
         """The stepper integrates the parameter's disturbance itself while no run-time effort is
@@ -376,7 +334,7 @@ class SimRobot(Node):
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._refresh()
-        self.stepper.reset(*self._initial_state(self.params.values))
+        self.stepper.reset(*self.config.initial_state())
         self._runtime.clear()
         self._sync_disturbance()
         self._tau_applied = np.zeros(self.n)
@@ -396,33 +354,28 @@ class SimRobot(Node):
         response.message = f"reset to t = 0, q = {self.stepper.state.q.tolist()}"
         return response
 
-    def _publish_diagnostics(self) -> None:
-        status = DiagnosticStatus(name=f"{self.get_name()}: plant", hardware_id=self.robot.label)
+    def _diagnostics(self) -> Status:
         new_drops = self._dropped - self._dropped_reported
         self._dropped_reported = self._dropped
         _, received = self._latest
         timeout = self.params["command_timeout"]
         if self._diverged:
-            status.level, status.message = DiagnosticStatus.ERROR, f"{self._diverged}: stepping stopped (~/reset)"
+            level, message = ERROR, f"{self._diverged}: stepping stopped (~/reset)"
         elif new_drops:
-            status.level = DiagnosticStatus.WARN
-            status.message = f"{new_drops} bad command(s) dropped in the last second: {self._drop_reason}"
+            level, message = WARN, f"{new_drops} bad command(s) dropped in the last second: {self._drop_reason}"
         elif (not self.lockstep and not self.paused and not self.finished and timeout > 0.0
               and time.monotonic() - received > timeout):
-            status.level, status.message = DiagnosticStatus.WARN, "command timeout: zero effort applied"
+            level, message = WARN, "command timeout: zero effort applied"
         else:
-            status.level, status.message = DiagnosticStatus.OK, "paused" if self.paused else "running"
-        status.values = [
-            KeyValue(key="t", value=f"{self.stepper.t:.9g}"),
-            KeyValue(key="mode", value="lockstep" if self.lockstep else "realtime"),
-            KeyValue(key="commands_dropped", value=str(self._dropped)),
-            *(KeyValue(key=k, value=str(n)) for k, n in self._counts.items()),
-            KeyValue(key="last_drop_reason", value=self._drop_reason),
-            KeyValue(key="diverged", value=self._diverged or ""),
-        ]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(array)
+            level, message = OK, "paused" if self.paused else "running"
+        return Status(level, message, {
+            "t": fmt_stamp(self.stepper.t),
+            "mode": "lockstep" if self.lockstep else "realtime",
+            "commands_dropped": self._dropped,
+            **self._counts,
+            "last_drop_reason": self._drop_reason,
+            "diverged": self._diverged or "",
+        })
 
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         self.paused = bool(request.data)
@@ -438,7 +391,7 @@ class SimRobot(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``sim_robot_node``."""
-    run_node(NODE_NAME, SimRobot, args)
+    run_node(SIM_NODE, SimRobot, args)
 
 
 if __name__ == "__main__":

@@ -5,8 +5,9 @@ import os
 import re
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator, NamedTuple
+from typing import NamedTuple
 
 import pytest
 import yaml
@@ -16,10 +17,8 @@ pytestmark = pytest.mark.ros
 REPO = Path(__file__).resolve().parents[1]
 TARGET = Path(__file__).resolve().parent / 'helpers' / 'param_node.py'
 NODE = '/cli_test_node'
-ENV = {
+ENV = {  # conftest.py put LOCALHOST discovery and this process's private ROS_DOMAIN_ID in os.environ
     **os.environ,
-    'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
-    'ROS_DOMAIN_ID': str(1 + os.getpid() % 100),  # private: 1..100, from the pytest worker pid
     'PYTHONPATH': os.pathsep.join(filter(None, [str(REPO), os.environ.get('PYTHONPATH')])),
 }
 # Stand-in for the `ptsmc` console script: the three verb modules under one parser.

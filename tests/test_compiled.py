@@ -19,14 +19,15 @@ from hypothesis import strategies as st
 
 from ptsmc_core.control_law import control_law
 from ptsmc_core.disturbances import Ramp, Sine, Window, Zero, example3_disturbance, example6_disturbance
+from ptsmc_core.paper import DT, EXAMPLE3_GAINS, EXAMPLE4_GAINS, Q0_TWO_LINK
 from ptsmc_core.params import EXAMPLE3_PARAMS, PTSMCParams
 from ptsmc_core.references import ExponentialReference
-from ptsmc_core.reproduce.robot_examples import DT, EXAMPLE3_GAINS, EXAMPLE4_GAINS, Q0_TWO_LINK
 from ptsmc_core.robot_control.base import RefSample
 from ptsmc_core.robot_control.factory import make_controller
 from ptsmc_core.robots import RobotSpec, build_robot, robot_pair
 from ptsmc_core.sim.compiled_plant import CompiledTree, UnsupportedModel, sine_values
-from ptsmc_core.sim.robot import PlantStepper, _integrator, simulate_robot
+from ptsmc_core.sim.loop import simulate_robot
+from ptsmc_core.sim.plant import PlantStepper, _integrator
 
 ROBOTS = ("two_link", "two_link_nominal", "double_pendulum_simple", "ur5", "panda", "rrp_a", "rrp_b")
 
@@ -61,7 +62,8 @@ def test_aba_matches_pinocchio_on_scaled_models(x: list[float], scale: float) ->
     tree = CompiledTree(robot.model)
     q, v, tau = np.array(x[:2]), np.array(x[2:4]), np.array(x[4:])
     ref = pin.aba(robot.model, robot.data, q, v, tau).copy()
-    np.testing.assert_allclose(tree.forward_dynamics(q, v, tau), ref, rtol=1e-10, atol=1e-10 * (1.0 + np.abs(ref).max()))
+    np.testing.assert_allclose(tree.forward_dynamics(q, v, tau), ref, rtol=1e-10,
+                               atol=1e-10 * (1.0 + np.abs(ref).max()))
 
 
 def test_unsupported_joint_is_reported_and_auto_falls_back() -> None:

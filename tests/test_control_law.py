@@ -59,7 +59,7 @@ def test_gamma_constants_against_table_and_quadrature():
     assert EX1.gamma2 == pytest.approx(20.388303, abs=1e-6)
     assert EX3.gamma2 == pytest.approx(25.497556, abs=1e-6)
     for prm in (EX1, EX3):  # Lemma 2: γ = ∫_0^∞ (α z^p + β z^q)^(-1/2) dz
-        f = lambda z: (prm.alpha1 * z**prm.p1 + prm.beta1 * z**prm.q1) ** -0.5
+        f = lambda z, prm=prm: (prm.alpha1 * z**prm.p1 + prm.beta1 * z**prm.q1) ** -0.5
         val = quad(f, 0, 1, limit=200)[0] + quad(f, 1, math.inf, limit=200)[0]
         assert prm.gamma1 == pytest.approx(val, rel=1e-8)
 
@@ -67,7 +67,7 @@ def test_gamma_constants_against_table_and_quadrature():
 def test_gamma_is_read_only_and_params_frozen():
     with pytest.raises(AttributeError):
         EX1.gamma1 = 1.0
-    with pytest.raises(Exception):
+    with pytest.raises(AttributeError):  # frozen dataclass: FrozenInstanceError
         EX1.Tc1 = 3.0
     assert EX1.replace(Tc1=2.0).Tc1 == 2.0
 

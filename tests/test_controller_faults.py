@@ -2,60 +2,37 @@
 
 Bad joint states, stale state, time jumps and extreme-but-finite states; a probe node publishes
 ``/joint_states`` and reads ``/effort_controller/commands``, ``/diagnostics`` and the adaptive
-gain monitor. Processes and the probe reuse the helpers of test_ros_nodes.py (same private
-ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
+gain monitor (helpers: ``support.ros``).
 """
 from __future__ import annotations
 
-import os
+from collections.abc import Iterator
+from pathlib import Path
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
+from sensor_msgs.msg import JointState
 
-from pathlib import Path  # noqa: E402
-from typing import Iterator  # noqa: E402
-
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-
-from ptsmc_core.robot_control.factory import make_controller  # noqa: E402
-from ptsmc_ros.controller_node import parameter_reference  # noqa: E402
-from ptsmc_ros.demo import PARAMS_DIR, load_params_file  # noqa: E402
-from ptsmc_ros.parameters import build_robot_model  # noqa: E402
-from test_ros_nodes import (  # noqa: E402
-    RELIABLE, Probe, expected_torque, interrupt, joint_state, logs, nodes)
+from ptsmc_core.scenario import PARAMS_DIR, ControllerConfig, load_params_file
+from support.ros import RELIABLE, Probe, expected_torque, interrupt, joint_state, logs, nodes
+from support.ros import status_values as values
 
 pytestmark = pytest.mark.ros
 
 SCENARIO = "example4"
 JOINTS = ["joint1", "joint2"]
+STATUS = "ptsmc_controller"
 
 
 class FaultProbe(Probe):
-    """The probe plus the controller's /diagnostics status and its adaptive-gain monitor."""
+    """The probe plus /diagnostics and the controller's adaptive-gain monitor."""
 
     def __init__(self) -> None:
         super().__init__()
-        self.diagnostics: list[DiagnosticStatus] = []
+        self.watch_diagnostics()
         self.gains: list[JointState] = []
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         self.node.create_subscription(JointState, "/ptsmc_controller/adaptive_gain", self.gains.append, RELIABLE)
-
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        self.diagnostics += [s for s in msg.status if s.name.startswith("ptsmc_controller")]
-
-    def wait_diagnostics(self, predicate, timeout: float = 5.0) -> DiagnosticStatus:
-        """The first controller status (from now on) satisfying ``predicate``."""
-        start = len(self.diagnostics)
-        found: list[DiagnosticStatus] = []
-
-        def seen() -> bool:
-            found[:] = [s for s in self.diagnostics[start:] if predicate(s)]
-            return bool(found)
-
-        assert self.spin_until(seen, timeout), [values(s) for s in self.diagnostics[start:]]
-        return found[0]
 
     def gain_for(self, msg: JointState) -> tuple[np.ndarray, np.ndarray]:
         """The command and the b0_hat monitor for ``msg``."""
@@ -63,10 +40,6 @@ class FaultProbe(Probe):
         tau = self.command_for(msg)
         assert self.spin_until(lambda: len(self.gains) > n, 5.0), "no ~/adaptive_gain"
         return tau, np.array(self.gains[-1].position)
-
-
-def values(status: DiagnosticStatus) -> dict[str, str]:
-    return {kv.key: kv.value for kv in status.values}
 
 
 @pytest.fixture
@@ -79,9 +52,8 @@ def probe() -> Iterator[FaultProbe]:
 
 
 def controller_of(**changes):
-    values_ = {**load_params_file(PARAMS_DIR / f"{SCENARIO}.yaml")[0], **changes}
-    nominal = build_robot_model(values_)
-    return nominal, make_controller(values_["controller"], nominal, values_), values_
+    config = ControllerConfig.from_values({**load_params_file(PARAMS_DIR / f"{SCENARIO}.yaml")[0], **changes})
+    return config.nominal, config.controller(), config
 
 
 # -- 1. bad state messages ------------------------------------------------------------------------
@@ -106,7 +78,7 @@ def test_bad_states_are_rejected_counted_and_reported(probe: FaultProbe, tmp_pat
             for msg in bad:
                 probe.state_pub.publish(msg)
                 probe.spin_until(lambda: False, 0.02)
-        status = probe.wait_diagnostics(lambda s: values(s).get("rejected") == str(3 * len(bad)))
+        status = probe.wait_diagnostics(STATUS, lambda s: values(s).get("rejected") == str(3 * len(bad)))
         assert values(status)["last reject reason"] == "empty velocity"
         probe.spin_until(lambda: False, 0.5)
         assert probe.commands[n:] == [], "a command followed a bad state"
@@ -126,14 +98,14 @@ def test_stale_state_sends_the_safe_output_periodically_and_recovers(
     limit = [30.0, 4.0]  # gravity on joint1 at q is ~19.6 N m: joint2's clamp is exercised
     overrides = ("state_timeout:=0.3", "stale_period:=0.1", f"stale_output:={stale_output}",
                  f"effort_limit:={limit}")
-    nominal, controller, v = controller_of(effort_limit=limit)
-    ref = parameter_reference(v, 2, np.array(q))
+    nominal, controller, config = controller_of(effort_limit=limit)
+    ref = config.reference(np.array(q))
     with nodes(("ptsmc_controller", SCENARIO, overrides), log_dir=tmp_path) as procs:
         tau0 = probe.command_for(joint_state(0.25, JOINTS, q, dq))
         np.testing.assert_allclose(tau0, controller.update(0.25, np.array(q), np.array(dq), ref(0.25)),
                                    rtol=1e-12, atol=1e-12)
         n = len(probe.commands)
-        status = probe.wait_diagnostics(lambda s: s.level == DiagnosticStatus.ERROR, 3.0)
+        status = probe.wait_diagnostics(STATUS, lambda s: s.level == DiagnosticStatus.ERROR, 3.0)
         assert "stale" in status.message
         probe.spin_until(lambda: False, 0.6)
         stale = probe.commands[n:]
@@ -155,7 +127,7 @@ def test_stale_state_sends_the_safe_output_periodically_and_recovers(
         for k in range(60):
             probe.state_pub.publish(joint_state(0.252 + 0.001 * k, JOINTS, q2, dq))
             if probe.spin_until(lambda: any(s.level != DiagnosticStatus.ERROR
-                                            for s in probe.diagnostics[start:]), 0.05):
+                                            for s in probe.diagnostics[start:] if s.name.startswith(STATUS)), 0.05):
                 break
         else:
             pytest.fail(f"diagnostics stayed in ERROR: {[s.message for s in probe.diagnostics[start:]]}")
@@ -182,7 +154,7 @@ def test_time_jumps_reset_the_estimates_and_stay_within_the_effort_limit(
         # backwards (sim reset)
         _, b0_back = probe.gain_for(joint_state(0.05, JOINTS, q, dq))
         np.testing.assert_array_equal(b0_back, np.zeros(2))
-        status = probe.wait_diagnostics(lambda s: values(s).get("time_jumps") == "2")
+        status = probe.wait_diagnostics(STATUS, lambda s: values(s).get("time_jumps") == "2")
         assert values(status)["last time jump"].startswith("back")
         commands = np.array(probe.commands)
         assert np.all(np.isfinite(commands))
@@ -198,7 +170,7 @@ def test_time_jump_policy_keep_keeps_the_estimates(probe: FaultProbe, tmp_path: 
             _, b0_hat = probe.gain_for(joint_state(0.1 + 0.001 * k, JOINTS, q, dq))
         _, b0_jump = probe.gain_for(joint_state(5.2, JOINTS, q, dq))
         assert np.all(b0_jump >= b0_hat) and np.any(b0_jump > 0.0), (b0_jump, b0_hat)
-        status = probe.wait_diagnostics(lambda s: values(s).get("time_jumps") == "1")
+        status = probe.wait_diagnostics(STATUS, lambda s: values(s).get("time_jumps") == "1")
         assert "keep" in values(status)["last time jump"]
         assert interrupt(procs) == {"ptsmc_controller": 0}, logs(procs)
 
@@ -220,6 +192,6 @@ def test_extreme_states_never_put_a_nan_on_the_wire(probe: FaultProbe, tmp_path:
         # the controller is not poisoned: the next ordinary state gets a fresh controller's torque
         tau = probe.command_for(joint_state(t + 0.001, JOINTS, q, dq))
         np.testing.assert_allclose(tau, expected_torque(SCENARIO, t + 0.001, q, dq), rtol=1e-12, atol=1e-12)
-        status = probe.wait_diagnostics(lambda s: int(values(s).get("nonfinite", "0")) > 0)
+        status = probe.wait_diagnostics(STATUS, lambda s: int(values(s).get("nonfinite", "0")) > 0)
         assert int(values(status)["nonfinite"]) >= 1
         assert interrupt(procs) == {"ptsmc_controller": 0}, logs(procs)

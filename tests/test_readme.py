@@ -7,7 +7,7 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 
 
 def test_parameter_tables_are_current():
-    from ptsmc_ros.params_files import parameter_tables
+    from ptsmc_core.scenario.builtin import parameter_tables
 
     text = README.read_text()
     begin, end = "<!-- PARAMETERS:BEGIN -->\n", "<!-- PARAMETERS:END -->"

@@ -131,7 +131,8 @@ def test_sampled_reference_hermite_is_exact_on_polynomials():
     (([[0.0, 1.0]], [0.0, 1.0]), "1-D array"),
     (([0.0, 1.0, 2.0], [0.0, 1.0]), r"q has shape \(2,\), must be \(3, n_joints\)"),
     (([0.0, 1.0], [[0.0, 1.0], [1.0, np.inf]]), "q must be finite"),
-    (([0.0, 1.0], [[0.0, 1.0], [1.0, 2.0]], [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]), r"dq has shape \(2, 3\), must be \(2, 2\)"),
+    (([0.0, 1.0], [[0.0, 1.0], [1.0, 2.0]], [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]),
+     r"dq has shape \(2, 3\), must be \(2, 2\)"),
     (([0.0, 1.0], [0.0, 1.0], None, [0.0, 0.0]), "ddq given without dq"),
 ])
 def test_sampled_reference_validation(args, match):
@@ -145,7 +146,8 @@ def test_sampled_reference_validation(args, match):
 def test_example3_values():
     d = make_disturbance("example3", 2)
     for t in (0.0, 0.1234, 1.0, 3.7):
-        want = [2 * math.sin(t) + 0.5 * math.sin(200 * math.pi * t), math.cos(2 * t) + 0.5 * math.sin(200 * math.pi * t)]
+        fast = 0.5 * math.sin(200 * math.pi * t)
+        want = [2 * math.sin(t) + fast, math.cos(2 * t) + fast]
         np.testing.assert_allclose(d(t), want, atol=1e-12)
     assert example3_disturbance()(0.0).shape == (2,)
 
@@ -168,7 +170,7 @@ def test_example6_values():
 
 
 def test_noise_is_seeded_and_held():
-    a, b, c = Noise((1.0, 2.0), seed=7, dt_hold=1e-2), Noise((1.0, 2.0), seed=7, dt_hold=1e-2), Noise((1.0, 2.0), seed=8, dt_hold=1e-2)
+    a, b, c = (Noise((1.0, 2.0), seed=seed, dt_hold=1e-2) for seed in (7, 7, 8))
     times = [0.0, 0.004, 0.013, -0.02, 0.5, 0.013]
     va = [a(t).copy() for t in times]
     vb = [b(t).copy() for t in reversed(times)][::-1]  # another call order, same values

@@ -24,7 +24,7 @@ from ptsmc_core.robot_control.ptsmc import AdaptivePTSMCController, PTSMCControl
 from ptsmc_core.robot_control.schema import CONTROLLER_NAMES, ROBOT_CONTROL_SCHEMA, per_joint
 from ptsmc_core.robots import TWO_LINK_NOMINAL, TWO_LINK_TRUE, build_rrp_a, build_two_link
 from ptsmc_core.sim.integrators import rk4_step
-from ptsmc_core.sim.robot import simulate_robot
+from ptsmc_core.sim.loop import simulate_robot
 
 P3 = PTSMCParams(**EXAMPLE3_PARAMS)
 TC = P3.Tc1 + P3.Tc2
@@ -270,7 +270,8 @@ def test_baseline_labels():
     assert FixedTSMCController.label.endswith("(reconstructed)")
     assert SOPSMCController.label.endswith("(reconstructed)")
     assert not NFTSMCController.label.endswith("(reconstructed)")
-    assert {c.name for c in CONTROLLER_CLASSES.values()} == {"proposed", "proposed_adaptive", "nftsmc", "fixed_tsmc", "sopsmc"}
+    names = {"proposed", "proposed_adaptive", "nftsmc", "fixed_tsmc", "sopsmc"}
+    assert {c.name for c in CONTROLLER_CLASSES.values()} == names
 
 
 def test_nftsmc_law(nominal_arm):

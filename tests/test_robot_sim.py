@@ -8,7 +8,9 @@ import pytest
 
 from ptsmc_core.robot_control.base import ControllerOutput, RefSample
 from ptsmc_core.robots import TWO_LINK_TRUE, build_two_link
-from ptsmc_core.sim.robot import PlantDiverged, PlantState, PlantStepper, RobotRun, plant_step, simulate_robot
+from ptsmc_core.sim.loop import simulate_robot
+from ptsmc_core.sim.plant import PlantDiverged, PlantState, PlantStepper, plant_step
+from ptsmc_core.sim.run import RobotRun
 
 
 @pytest.fixture(scope="module")
@@ -23,11 +25,14 @@ class PD:
     label = "computed-torque PD (test)"
 
     def __init__(self, model, kp=100.0, kd=20.0, gain=1.0):
-        self.model, self.kp, self.kd, self.gain = model, kp, kd, gain
+        self.nominal, self.kp, self.kd, self.gain = model, kp, kd, gain
         self._last = None
 
     def reset(self):
         self._last = None
+
+    def parameters(self):
+        return {"kp": self.kp, "kd": self.kd, "gain": self.gain}
 
     @property
     def last(self):
@@ -36,7 +41,7 @@ class PD:
     def update(self, t, q, dq, ref):
         e, de = q - ref.q, dq - ref.dq
         v = ref.ddq - self.kp * e - self.kd * de
-        tau = self.gain * (self.model.mass_matrix(q) @ v + self.model.nonlinear_effects(q, dq))
+        tau = self.gain * (self.nominal.mass_matrix(q) @ v + self.nominal.nonlinear_effects(q, dq))
         self._last = ControllerOutput(tau, e, de, {"s": de + 5.0 * e, "b0_hat": np.abs(e)})
         return tau
 
@@ -146,7 +151,7 @@ def test_stepper_matches_simulate(arm):
     dist = lambda t: np.array([np.sin(50 * t), 0.0])
     run = simulate_robot(arm, PD(arm), sine_ref, [-1.0, 0.0], None, 0.05, dt_control=1e-3, disturbance=dist)
     stepper, ctrl = PlantStepper(arm, [-1.0, 0.0], dt=1e-3, disturbance=dist), PD(arm)
-    for k in range(50):
+    for _ in range(50):
         st = stepper.state
         stepper.step(ctrl.update(st.t, st.q, st.dq, sine_ref(st.t)))
     np.testing.assert_array_equal(stepper.state.q, run.q[-1])

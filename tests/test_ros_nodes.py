@@ -5,191 +5,45 @@ the test process talks to them through its own rclpy context (a "probe" node).
 """
 from __future__ import annotations
 
-import os
+import subprocess
+from pathlib import Path
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Duration
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-import signal  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from contextlib import contextmanager  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Any, Callable, Iterator, NamedTuple  # noqa: E402
-
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-import rclpy  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.signals import SignalHandlerOptions  # noqa: E402
-from rclpy.time import Time  # noqa: E402
-from builtin_interfaces.msg import Duration  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-from std_srvs.srv import SetBool, Trigger  # noqa: E402
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
-
-from ptsmc_core.references import SampledReference  # noqa: E402
-from ptsmc_core.robot_control.factory import make_controller  # noqa: E402
-from ptsmc_core.sim.robot import PlantStepper  # noqa: E402
-from ptsmc_ros.controller_node import parameter_reference  # noqa: E402
-from ptsmc_ros.demo import PARAMS_DIR, load_params_file, offline_run, trace_from_bag  # noqa: E402
-from ptsmc_ros.params_files import SCENARIOS, render_scenario  # noqa: E402
-from ptsmc_ros.parameters import build_robot_model  # noqa: E402
-from sim_robot_node.schema import make_sim_disturbance, n_sub  # noqa: E402
+from ptsmc_core.references import SampledReference
+from ptsmc_core.scenario import PARAMS_DIR, Scenario, load_params_file, make_sim_disturbance
+from ptsmc_core.scenario.builtin import SCENARIOS, render_scenario
+from ptsmc_ros.demo.bag import trace_from_bag
+from support.ros import (
+    BIN,
+    CONTROLLER,
+    DISCOVERY,
+    ENV,
+    PTSMC,
+    RELIABLE,
+    REPO,
+    SIM,
+    Probe,
+    expected_torque,
+    get,
+    interrupt,
+    joint_state,
+    logs,
+    nodes,
+    ptsmc_all,
+    seconds,
+    set_one,
+)
 
 pytestmark = pytest.mark.ros
 
-REPO = Path(__file__).resolve().parents[1]
-BIN = Path(sys.executable).parent
-DOMAIN_ID = 101 - os.getpid() % 100  # private: 2..101 (test_cli.py counts up from 1)
-ENV = {
-    **os.environ,
-    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-    "ROS_DOMAIN_ID": str(DOMAIN_ID),
-    "PYTHONPATH": os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])),
-}
-PTSMC = [sys.executable, "-m", "ptsmc_ros.cli.main"]
-CONTROLLER, SIM = "/ptsmc_controller", "/sim_robot"
-RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-DISCOVERY = 15.0  # generous: a new peer can take ~3 s to appear
-
-
-# -- processes --------------------------------------------------------------------------------
-class Proc(NamedTuple):
-    name: str
-    popen: subprocess.Popen
-    log: Path
-
-
-def start(executable: str, params: str, *overrides: str, log_dir: Path) -> Proc:
-    argv = [str(BIN / executable), "--ros-args", "--params-file", str(PARAMS_DIR / f"{params}.yaml")]
-    argv += [arg for o in overrides for arg in ("-p", o)]
-    log = log_dir / f"{executable}.log"
-    popen = subprocess.Popen(argv, cwd=REPO, env=ENV, stdout=log.open("w"), stderr=subprocess.STDOUT)
-    return Proc(executable, popen, log)
-
-
-def interrupt(procs: list[Proc], timeout: float = 10.0) -> dict[str, int]:
-    """SIGINT, wait, and return the exit statuses (killing what does not stop)."""
-    for p in procs:
-        if p.popen.poll() is None:
-            p.popen.send_signal(signal.SIGINT)
-    codes = {}
-    for p in procs:
-        try:
-            codes[p.name] = p.popen.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            p.popen.kill()
-            codes[p.name] = p.popen.wait()
-    return codes
-
-
-@contextmanager
-def nodes(*specs: tuple[str, str, tuple[str, ...]], log_dir: Path) -> Iterator[list[Proc]]:
-    procs = [start(exe, params, *overrides, log_dir=log_dir) for exe, params, overrides in specs]
-    try:
-        yield procs
-    finally:
-        interrupt(procs)
-
-
-def logs(procs: list[Proc]) -> str:
-    return "\n".join(f"--- {p.name}\n{p.log.read_text()}" for p in procs)
-
-
-# -- the probe --------------------------------------------------------------------------------
-class Probe:
-    """A node in the test process: publish states, collect commands, call parameter services."""
-
-    def __init__(self) -> None:
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=DOMAIN_ID, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node(f"test_probe_{os.getpid()}", context=self.context,
-                                      start_parameter_services=False, enable_rosout=False)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.commands: list[np.ndarray] = []
-        self.states: list[JointState] = []
-        self.state_pub = self.node.create_publisher(JointState, "/joint_states", RELIABLE)
-        self.node.create_subscription(
-            Float64MultiArray, "/effort_controller/commands", lambda m: self.commands.append(np.array(m.data)),
-            RELIABLE)
-
-    def watch_states(self) -> None:
-        self.node.create_subscription(JointState, "/joint_states", self.states.append, RELIABLE)
-
-    def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                return False
-            self.executor.spin_once(timeout_sec=0.02)
-        return True
-
-    def result(self, future: Any, timeout: float = 10.0) -> Any:
-        assert self.spin_until(future.done, timeout), "service call timed out"
-        return future.result()
-
-    def parameters(self, node: str) -> AsyncParameterClient:
-        client = AsyncParameterClient(self.node, node)
-        assert self.spin_until(client.services_are_ready, DISCOVERY), f"no parameter services on {node}"
-        return client
-
-    def command_for(self, msg: JointState, timeout: float = DISCOVERY) -> np.ndarray:
-        """Publish ``msg`` (again every 0.3 s: the first may precede discovery) until a command arrives."""
-        n = len(self.commands)
-        deadline = time.monotonic() + timeout
-        while len(self.commands) == n:
-            assert time.monotonic() < deadline, "no command received"
-            self.state_pub.publish(msg)
-            self.spin_until(lambda: len(self.commands) > n, 0.3)
-        return self.commands[n]
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-
-
-@pytest.fixture
-def probe() -> Iterator[Probe]:
-    p = Probe()
-    try:
-        yield p
-    finally:
-        p.close()
-
-
-def seconds(msg: Any) -> float:
-    """A message's header stamp in seconds."""
-    return Time.from_msg(msg.header.stamp).nanoseconds * 1e-9
-
-
-def joint_state(t: float, names: list[str], q: list[float], dq: list[float]) -> JointState:
-    msg = JointState(name=names, position=q, velocity=dq)
-    msg.header.stamp = Time(nanoseconds=round(t * 1e9)).to_msg()
-    return msg
-
-
-def expected_torque(scenario: str, t: float, q: list[float], dq: list[float], **changes: Any) -> np.ndarray:
-    """The core controller of ``params/<scenario>.yaml`` (with ``changes``) on one state."""
-    values = {**load_params_file(PARAMS_DIR / f"{scenario}.yaml")[0], **changes}
-    nominal = build_robot_model(values)
-    controller = make_controller(values["controller"], nominal, values)
-    ref = parameter_reference(values, nominal.nv, np.array(q))
-    return controller.update(t, np.array(q), np.array(dq), ref(t))
-
-
-def set_one(probe: Probe, client: AsyncParameterClient, name: str, value: Any) -> Any:
-    return probe.result(client.set_parameters([Parameter(name, value=value)])).results[0]
-
-
-def get(probe: Probe, client: AsyncParameterClient, *names: str) -> list[Any]:
-    return [v.double_value for v in probe.result(client.get_parameters(list(names))).values]
 
 
 # -- (1) lockstep over ROS == offline -----------------------------------------------------------
@@ -204,7 +58,7 @@ def test_lockstep_example4_matches_offline(tmp_path: Path) -> None:
     assert (out / "bag" / "metadata.yaml").is_file() and (out / "tracking.png").is_file()
 
     trace = trace_from_bag(out / "bag")
-    run = offline_run(PARAMS_DIR / "example4.yaml", duration)
+    run = Scenario.from_params_file(PARAMS_DIR / "example4.yaml").simulate(duration)
     # every control step recorded, on the offline time grid
     assert trace.t.size == run.t.size == 2001
     np.testing.assert_allclose(trace.t, run.t, rtol=0, atol=1e-12)
@@ -218,15 +72,12 @@ def test_lockstep_example4_matches_offline(tmp_path: Path) -> None:
 
 def stamped_time_loop(scenario: str, n_samples: int) -> tuple[np.ndarray, np.ndarray]:
     """The closed loop of ``simulate_robot`` with the controller's time rounded to nanoseconds."""
-    cv, sv = load_params_file(PARAMS_DIR / f"{scenario}.yaml")
-    plant, nominal = build_robot_model(sv), build_robot_model(cv)
-    controller = make_controller(cv["controller"], nominal, cv)
-    q0 = np.array(sv["q0"], dtype=float)
-    ref = parameter_reference(cv, nominal.nv, q0)
-    stepper = PlantStepper(plant, q0, None, dt=sv["dt_control"], n_sub=n_sub(sv),
-                           disturbance=make_sim_disturbance(sv["disturbance"], plant.nv))
+    scenario_ = Scenario.from_params_file(PARAMS_DIR / f"{scenario}.yaml")
+    controller = scenario_.controller.controller()
+    stepper = scenario_.sim.stepper()
+    ref = scenario_.controller.reference(stepper.state.q)
     qs, taus = [], []
-    for k in range(n_samples):
+    for _ in range(n_samples):
         state = stepper.state
         t = round(state.t * 1e9) * 1e-9
         taus.append(controller.update(t, state.q, state.dq, ref(t)))
@@ -281,23 +132,6 @@ def test_live_parameter_changes(probe: Probe, tmp_path: Path) -> None:
 
 
 # -- (3) the CLI against the running nodes ------------------------------------------------------
-def ptsmc_all(*commands: list[str], timeout: float = 60.0) -> list[subprocess.CompletedProcess]:
-    """Run several CLI invocations concurrently (each discovers the graph on its own)."""
-    procs = [subprocess.Popen([*PTSMC, *c], cwd=REPO, env=ENV, text=True, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE) for c in commands]
-    done = []
-    try:
-        for c, p in zip(commands, procs):
-            stdout, stderr = p.communicate(timeout=timeout)
-            done.append(subprocess.CompletedProcess(c, p.returncode, stdout, stderr))
-    finally:
-        for p in procs:
-            if p.poll() is None:
-                p.kill()
-                p.wait()
-    return done
-
-
 def test_cli_round_trips(probe: Probe, tmp_path: Path) -> None:
     realtime = ("mode:=realtime", "real_time_factor:=0.2")
     probe.watch_states()
@@ -449,7 +283,7 @@ def test_params_files_are_generated_from_the_schemas() -> None:
     assert sorted(SCENARIOS) == sorted(p.stem for p in PARAMS_DIR.glob("*.yaml"))
     for name in SCENARIOS:
         assert (PARAMS_DIR / f"{name}.yaml").read_text() == render_scenario(name), \
-            f"params/{name}.yaml is stale: run python -m ptsmc_ros.params_files"
+            f"params/{name}.yaml is stale: run python -m ptsmc_core.scenario.builtin"
 
 
 def test_reference_from_joint_trajectory(probe: Probe, tmp_path: Path) -> None:

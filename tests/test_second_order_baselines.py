@@ -72,7 +72,8 @@ def test_sanchez_torres_formula(x1, x2, sa, s, u):
     assert got == pytest.approx(sanchez_torres_u(x1, x2), rel=1e-12)
     assert not sat and not sat_u
     # Ψ(x1) and Φ_p1 at the same point
-    assert c.psi(x1)[0] == pytest.approx(2.0 * math.exp(2.0 * math.sqrt(abs(x1))) * (math.sqrt(abs(x1)) + 1.0), rel=1e-12)
+    root = math.sqrt(abs(x1))
+    assert c.psi(x1)[0] == pytest.approx(2.0 * math.exp(2.0 * root) * (root + 1.0), rel=1e-12)
     # with the relative boundary layer
     lay = SanchezTorres2018(phi=0.1)
     assert lay.u(0.0, x1, x2, None)[0] == pytest.approx(sanchez_torres_u(x1, x2, 0.1), rel=1e-12)
@@ -83,7 +84,7 @@ def test_sanchez_torres_time_function():
     from ptsmc_core.controllers.second_order_baselines import phi_exp
 
     for p, T, x0 in [(0.5, 1.0, 10.0), (0.3, 0.7, 2.0)]:
-        t = quad(lambda x: 1.0 / phi_exp(x, p, T)[0], 0.0, x0, limit=200)[0]
+        t = quad(lambda x, p=p, T=T: 1.0 / phi_exp(x, p, T)[0], 0.0, x0, limit=200)[0]
         assert t == pytest.approx(T * (1.0 - math.exp(-(x0**p))), rel=1e-8)
 
 
@@ -155,7 +156,8 @@ def test_sopsmc_formula(x1, x2, xi, dphi, u):
 def test_sopsmc_time_function_and_regularization():
     # x' = -Φ_{m,q}(x; T) settles in (2T/π) arctan(m |x0|^q) < T
     for m, q, T, x0 in [(1.0, 0.3, 0.8, 10.0), (2.0, 0.5, 0.4, 3.0)]:
-        t = quad(lambda x: 1.0 / (math.pi / (2 * q * T) * (x ** (1 - q) / m + m * x ** (1 + q))), 0.0, x0, limit=200)[0]
+        rate = lambda x, m=m, q=q, T=T: math.pi / (2 * q * T) * (x ** (1 - q) / m + m * x ** (1 + q))
+        t = quad(lambda x, rate=rate: 1.0 / rate(x), 0.0, x0, limit=200)[0]
         assert t == pytest.approx(2 * T / math.pi * math.atan(m * x0**q), rel=1e-8)
         assert t < T
     c = SOPSMC()

@@ -77,7 +77,9 @@ def test_reaching_phase_time_refuses_the_boundary_layer():
 def test_sliding_phase_time_against_direct_integration_of_B5():
     prm = EX1
     rate = prm.gamma1 / prm.Tc1
-    f = lambda t, x: np.array([-rate * math.sqrt(prm.alpha1 * abs(x[0]) ** prm.p1 + prm.beta1 * abs(x[0]) ** prm.q1) * np.sign(x[0])])
+    def f(t, x):
+        a = abs(x[0])
+        return np.array([-rate * math.sqrt(prm.alpha1 * a**prm.p1 + prm.beta1 * a**prm.q1) * np.sign(x[0])])
     x, t, h = np.array([2.0]), 0.0, 1e-5
     while x[0] > 1e-2:
         x, t = rk4_step(f, t, x, h), t + h

@@ -1,4 +1,4 @@
-"""SIGINT and SIGTERM mid-run, with real processes (issue 5, item 9).
+"""SIGINT and SIGTERM mid-run, with real processes.
 
 Each node (lockstep and realtime) and ``ptsmc demo`` get the signal while the loop runs: each
 process exits within 2 s of its signal (measured from sending it to the process's exit) with
@@ -9,30 +9,23 @@ closes the bag. "Complete": every message the nodes published on the loop topics
 demo's SIGINT to them (all of it after the recorder matched) is in the bag, read back with
 rosbags; lost = published - recorded = 0 per topic.
 
-Processes and the probe reuse test_ros_nodes.py (LOCALHOST discovery, a private ROS_DOMAIN_ID).
+Helpers: ``support.ros``.
 """
 from __future__ import annotations
 
-import os
+import json
+import signal
+import subprocess
+import time
+from pathlib import Path
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+import pytest
+from rosbags.rosbag2 import Reader
+from rosgraph_msgs.msg import Clock
 
-import json  # noqa: E402
-import signal  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import pytest  # noqa: E402
-from rosbags.rosbag2 import Reader  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_ros_nodes import (  # noqa: E402
-    DISCOVERY, ENV, PTSMC, RELIABLE, REPO, Probe, logs, nodes, probe)  # noqa: F401 (fixture)
-
-from ptsmc_ros.demo import CONTROLLER_NODE, SIM_NODE, loop_topics  # noqa: E402
+from ptsmc_core.scenario import CONTROLLER_NODE, SIM_NODE
+from ptsmc_ros.demo.demo import loop_topics
+from support.ros import DISCOVERY, ENV, PTSMC, RELIABLE, REPO, Probe, logs, nodes
 
 pytestmark = pytest.mark.ros
 
@@ -125,7 +118,7 @@ def test_demo_interrupted_keeps_a_complete_bag(signum: int, probe: Probe, tmp_pa
             published[topic] = published.get(topic, 0) + n
     lost = {t: published[t] - recorded.get(t, 0) for t in loop_topics()}
     assert published["/joint_states"] >= 300, published  # >= 0.3 s of 1 ms steps
-    assert lost == {t: 0 for t in loop_topics()}, (recorded, published)
+    assert lost == dict.fromkeys(loop_topics(), 0), (recorded, published)
     assert f"lost: 0 of the {sum(published[t] for t in loop_topics())} messages" in stdout, stdout
     for topic in loop_topics():  # the summary's table row: topic, bag, published, lost
         assert any(line.split() == [topic, str(recorded[topic]), str(published[topic]), "0"]

@@ -1,58 +1,35 @@
 """`sim_robot_node` fault handling as real processes over loopback: bad commands, controller
 death, a diverging plant.
 
-Same setup as test_ros_nodes.py (LOCALHOST discovery, a private ROS_DOMAIN_ID, a probe node in
-the test process); its process helpers and probe are reused.
+Helpers: ``support.ros`` (a probe node in the test process).
 """
 from __future__ import annotations
 
-import os
+import time
+from collections.abc import Iterator
+from pathlib import Path
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
-import sys  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Iterator  # noqa: E402
-
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_ros_nodes import (  # noqa: E402
-    CONTROLLER, DISCOVERY, RELIABLE, Probe, interrupt, logs, nodes, seconds, start)
+from support.ros import CONTROLLER, DISCOVERY, RELIABLE, Probe, interrupt, logs, nodes, seconds, start
 
 pytestmark = pytest.mark.ros
 
 SIM_STATUS = "sim_robot: plant"
 
 
-class FaultProbe(Probe):
-    """The probe plus a command publisher, /diagnostics of the sim and the controller's error."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.cmd_pub = self.node.create_publisher(Float64MultiArray, "/effort_controller/commands", RELIABLE)
-        self.diagnostics: list[DiagnosticStatus] = []
-        self.errors: list[JointState] = []
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, RELIABLE)
-        self.node.create_subscription(JointState, f"{CONTROLLER}/error", self.errors.append, RELIABLE)
-        self.watch_states()
-
-    def _on_diag(self, msg: DiagnosticArray) -> None:
-        self.diagnostics += [s for s in msg.status if s.name == SIM_STATUS]
-
-    def send(self, tau: list[float]) -> None:
-        self.cmd_pub.publish(Float64MultiArray(data=tau))
-
-
 @pytest.fixture
-def fprobe() -> Iterator[FaultProbe]:
-    p = FaultProbe()
+def fprobe() -> Iterator[Probe]:
+    """The probe with the sim's /diagnostics, the states and the controller's error monitor."""
+    p = Probe()
+    p.watch_diagnostics(SIM_STATUS)
+    p.watch_states()
+    p.errors = []
+    p.node.create_subscription(JointState, f"{CONTROLLER}/error", p.errors.append, RELIABLE)
     try:
         yield p
     finally:
@@ -67,7 +44,7 @@ def efforts(states: list[JointState]) -> np.ndarray:
     return np.array([m.effort for m in states])
 
 
-def test_bad_commands_dropped_counted_diagnosed(fprobe: FaultProbe, tmp_path: Path) -> None:
+def test_bad_commands_dropped_counted_diagnosed(fprobe: Probe, tmp_path: Path) -> None:
     realtime = ("mode:=realtime", "real_time_factor:=0.5", "command_timeout:=5.0")
     valid = [1.5, -0.5]
     with nodes(("sim_robot_node", "example4", realtime), log_dir=tmp_path) as procs:
@@ -96,7 +73,7 @@ def test_bad_commands_dropped_counted_diagnosed(fprobe: FaultProbe, tmp_path: Pa
     assert log.count("dropped a command") <= 2, log  # throttled to once a second
 
 
-def test_diverging_plant_stops_with_error(fprobe: FaultProbe, tmp_path: Path) -> None:
+def test_diverging_plant_stops_with_error(fprobe: Probe, tmp_path: Path) -> None:
     realtime = ("mode:=realtime", "real_time_factor:=0.5", "robot:=two_link", "effort_limit:=[.inf]")
     with nodes(("sim_robot_node", "example4", realtime), log_dir=tmp_path) as procs:
         assert fprobe.spin_until(lambda: len(fprobe.states) > 50, 2 * DISCOVERY), logs(procs)
@@ -126,7 +103,7 @@ def test_diverging_plant_stops_with_error(fprobe: FaultProbe, tmp_path: Path) ->
     assert log.count("plant diverged at t =") == 1, log
 
 
-def test_controller_death_zero_effort_and_reconnect(fprobe: FaultProbe, tmp_path: Path) -> None:
+def test_controller_death_zero_effort_and_reconnect(fprobe: Probe, tmp_path: Path) -> None:
     # actuator limits on both sides: the arm falls while no one controls it, and an unclamped
     # PTSMC torque on the restart's large error makes the two-link plant diverge
     limit = "effort_limit:=[60.0]"
@@ -166,7 +143,7 @@ def test_controller_death_zero_effort_and_reconnect(fprobe: FaultProbe, tmp_path
         assert codes == {"sim_robot_node": 0, "ptsmc_controller": 0}, logs(procs)
 
 
-def test_lockstep_controller_death_resends_state_then_resumes(fprobe: FaultProbe, tmp_path: Path) -> None:
+def test_lockstep_controller_death_resends_state_then_resumes(fprobe: Probe, tmp_path: Path) -> None:
     with nodes(("sim_robot_node", "example4", ("command_timeout:=0.3",)), log_dir=tmp_path) as procs:
         ctrl = start("ptsmc_controller", "example4", log_dir=tmp_path)
         procs.append(ctrl)

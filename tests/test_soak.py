@@ -23,24 +23,21 @@ state after ``command_timeout`` (>= 1 s) with a WARN, and the counts would not m
 Marked ``soak`` only (pyproject's addopts deselect it: ``make test`` stays fast; not ``ros``, which
 ``-m ros`` would select); ``make soak`` runs it (full length), ``PTSMC_SOAK_SECONDS=10 make soak``
 a short version. The run fails early on a WARN/ERROR line or on a foreign node in the domain
-(the domain id comes from the pid: concurrent runs on one machine can collide).
+(each test process claims a free domain id, see tests/support/domain.py).
 """
 from __future__ import annotations
 
+import math
 import os
+import re
+import time
+from pathlib import Path
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.parameter import Parameter
 
-import math  # noqa: E402
-import re  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import pytest  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-
-from test_ros_nodes import CONTROLLER, SIM, Probe, interrupt, logs, nodes  # noqa: E402
+from support.ros import CONTROLLER, SIM, Probe, interrupt, logs, nodes
 
 SECONDS = float(os.environ.get("PTSMC_SOAK_SECONDS", "60"))
 DT = 1e-3  # dt_control of params/example4.yaml
@@ -85,7 +82,7 @@ class SoakProbe(Probe):
 
 def foreign_nodes(probe: Probe) -> list[str]:
     """Nodes in the domain besides the two and the probe: another graph sharing the domain id
-    (ROS_DOMAIN_ID comes from the pid; concurrent test runs on one machine can collide)."""
+    (a bug in the domain-id claim of tests/support/domain.py)."""
     names = [f"{ns.rstrip('/')}/{name}" for name, ns in probe.node.get_node_names_and_namespaces()
              if not name.startswith("_")]
     ours = [CONTROLLER, SIM, f"/{probe.node.get_name()}"]

@@ -1,5 +1,5 @@
 """Invalid configuration at start-up, rejected live sets, and the discovery-range default, with
-real processes (issue 5, items 5 and 10).
+real processes.
 
 A bad configuration makes each node process exit with status 2 and exactly one line on stderr,
 ``<node>: invalid configuration: <reason>``, naming the parameter (or the params file), the value
@@ -7,27 +7,22 @@ and the rule; no traceback, nothing else (rcl's own "Failed to parse global argu
 included). Every case runs for both nodes; the processes of all cases start together (once per
 module) and each parametrised test checks one of them.
 
-Processes and the probe reuse test_ros_nodes.py (LOCALHOST discovery, a private ROS_DOMAIN_ID),
-except where the discovery range is the subject of the test.
+Helpers: ``support.ros`` (LOCALHOST discovery, a private ROS_DOMAIN_ID), except where the
+discovery range is the subject of the test.
 """
 from __future__ import annotations
 
-import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import NamedTuple
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+import pytest
 
-import signal  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import NamedTuple  # noqa: E402
-
-import pytest  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_ros_nodes import (  # noqa: E402
-    BIN, ENV, PARAMS_DIR, REPO, SIM, Probe, get, interrupt, logs, nodes, ptsmc_all)
+from ptsmc_core.scenario import PARAMS_DIR
+from support.ros import BIN, ENV, REPO, SIM, Probe, get, interrupt, logs, nodes, ptsmc_all
 
 pytestmark = pytest.mark.ros
 
@@ -236,5 +231,5 @@ def test_nodes_started_without_the_variable_run_on_localhost(tmp_path: Path) -> 
     finally:
         for _, _, proc in procs:
             proc.send_signal(signal.SIGINT)
-        for exe, log, proc in procs:
+        for _, log, proc in procs:
             assert proc.wait(timeout=10) == 0, log.read_text()

@@ -8,8 +8,9 @@ relative change of the settling time is reported as convergence evidence.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -57,7 +58,8 @@ def run_case(x0: float, Tc: float, *, t_end: float | None = None, fine: bool = T
         "bound": settling_bound(params),
         "reaching_time": t_reach,
         "reaching_time_theory": reaching_phase_time(float(s0), params),
-        "predicted_settling_time": t_reach + sliding_phase_time(x1_reach, params, TOL) if math.isfinite(t_reach) else None,
+        "predicted_settling_time": (t_reach + sliding_phase_time(x1_reach, params, TOL)
+                                    if math.isfinite(t_reach) else None),
         "n_steps": run.n_steps,
     }
     if fine:

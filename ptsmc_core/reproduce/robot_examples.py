@@ -24,50 +24,25 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 import re
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from .. import metrics as M
 from ..disturbances import example3_disturbance, example5_disturbance, example6_disturbance
-from ..params import EXAMPLE3_PARAMS
+from ..jsonable import jsonable
+from ..paper import CONTROLLERS, DT, EXAMPLE3_PARAMS, EXAMPLE6_NOMINAL_MASS_SCALE, Q0_RRP, Q0_TWO_LINK, T_END
 from ..references import ExponentialReference, SinusoidReference
 from ..robot_control.factory import make_controller
 from ..robots import RobotSpec, robot_pair
-from ..sim.robot import RobotRun, simulate_robot
+from ..sim.loop import simulate_robot
+from ..sim.run import RobotRun
 from .plotting import new_figure, save
 
-DT = 1e-4
-T_END = 5.0
-Q0_TWO_LINK = (-1.0, 0.0)
-Q0_RRP = (1.0, 0.0, 0.8)
-EXAMPLE6_NOMINAL_MASS_SCALE = 0.8
 RRP_TITLE = "RRP stand-in A (SCARA-type)"
-
-#: Theorem 2 gains of Example 3 (on top of EXAMPLE3_PARAMS).
-EXAMPLE3_GAINS = dict(b0=(9.5,), b1=(2.2,), b2=(2.8,))
-#: Theorem 3 gains of Example 4.
-EXAMPLE4_GAINS = dict(lambda0=0.3, lambda1=0.3, lambda2=0.1, b0_hat_init=(0.0,), b1_hat_init=(0.0,), b2_hat_init=(0.0,))
-#: Table 1 (baselines); schema names of ptsmc_core.robot_control.schema.
-TABLE1 = {
-    "fixed_tsmc": dict(fixed_tsmc_delta=0.01, fixed_tsmc_p=0.5, fixed_tsmc_q=1.2, fixed_tsmc_r=1.2, fixed_tsmc_k=1.0,
-                       fixed_tsmc_K0=5.0, fixed_tsmc_K1=10.0, fixed_tsmc_K2=10.0, fixed_tsmc_b0=12.0, fixed_tsmc_b1=12.0),
-    "nftsmc": dict(nftsmc_gamma1=5.0, nftsmc_gamma2=5.0 / 3.0, nftsmc_M1=1.0, nftsmc_M2=2.0, nftsmc_b0=12.0,
-                   nftsmc_b1=2.2, nftsmc_b2=2.8),
-    "sopsmc": dict(sopsmc_k=0.0, sopsmc_Tc0=0.5, sopsmc_Tc1=1.0, sopsmc_Tc2=1.0, sopsmc_m0=1.0, sopsmc_m1=1.0,
-                   sopsmc_m2=1.0, sopsmc_q0=0.5, sopsmc_q1=0.3, sopsmc_q2=0.5),
-}
-#: result key -> (factory kind, schema values)
-CONTROLLERS: dict[str, tuple[str, dict[str, Any]]] = {
-    "proposed": ("ptsmc", {**EXAMPLE3_PARAMS, **EXAMPLE3_GAINS}),
-    "proposed_adaptive": ("adaptive", {**EXAMPLE3_PARAMS, **EXAMPLE4_GAINS}),
-    "fixed_tsmc": ("fixed_tsmc", TABLE1["fixed_tsmc"]),
-    "nftsmc": ("nftsmc", TABLE1["nftsmc"]),
-    "sopsmc": ("sopsmc", TABLE1["sopsmc"]),
-}
 COMPARISON_ORDER = ("proposed", "proposed_adaptive", "fixed_tsmc", "nftsmc", "sopsmc")
 
 #: The paper's Table 2 (IAE and ECI are printed for joint 1 only).
@@ -150,7 +125,8 @@ def _record(run: RobotRun) -> dict[str, Any]:
     return rec
 
 
-def _result(name: str, runs: dict[str, RobotRun], out: Path, info: dict[str, Any], figures: list[Path]) -> dict[str, Any]:
+def _result(name: str, runs: dict[str, RobotRun], out: Path, info: dict[str, Any],
+            figures: list[Path]) -> dict[str, Any]:
     first = next(iter(runs.values()))
     logs = {}
     for key, run in runs.items():
@@ -169,22 +145,8 @@ def _result(name: str, runs: dict[str, RobotRun], out: Path, info: dict[str, Any
         "figures": [str(p) for p in figures],
         "versions": first.metadata["versions"],
     }
-    (out / f"{name}.json").write_text(json.dumps(_clean(result), indent=2))
+    (out / f"{name}.json").write_text(json.dumps(jsonable(result), indent=2))
     return result
-
-
-def _clean(x: Any) -> Any:
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, np.generic):
-        return _clean(x.item())
-    if isinstance(x, np.ndarray):
-        return _clean(x.tolist())
-    return x
 
 
 # ----------------------------------------------------------------------------- figures
@@ -277,7 +239,7 @@ def _fig_compare(runs: dict[str, RobotRun], what: str, title: str, path: Path, t
     for j, ax in enumerate(axes):
         if what == "q":
             ax.plot(first.t, first.q_d[:, j], "k--", lw=1.2, label="q_d")
-        for rank, (key, run) in enumerate(runs.items()):
+        for rank, run in enumerate(runs.values()):
             label = run.metadata["controller"]["label"]
             z = 10 - rank  # the first (proposed) on top of the chattering baselines
             y = {"q": run.q, "e": run.e, "de": run.de, "tau": run.tau}[what][:, j]
@@ -454,8 +416,8 @@ def run_comparison(out_dir, *, t_end: float | None = None, progress=None) -> dic
     result["table2_markdown"] = table2_markdown(result)
     (out / "table2.md").write_text(result["table2_markdown"] + "\n")
     write_table2_csv(result, out / "table2.csv")
-    (out / "table2.json").write_text(json.dumps(_clean(result["table2"]), indent=2))
-    (out / "comparison.json").write_text(json.dumps(_clean(result), indent=2))
+    (out / "table2.json").write_text(json.dumps(jsonable(result["table2"]), indent=2))
+    (out / "comparison.json").write_text(json.dumps(jsonable(result), indent=2))
     result["tables"] = [str(out / "table2.md"), str(out / "table2.csv"), str(out / "table2.json")]
     return result
 

@@ -8,8 +8,9 @@ inside the ROS controller node.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, NamedTuple, Protocol, Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -48,14 +49,20 @@ class ControllerOutput:
 
 
 class RobotController(Protocol):
+    """What the closed loop (offline and in the ROS node) needs from a controller."""
+
     name: str  #: machine name: "proposed", "proposed_adaptive", "nftsmc", ...
     label: str  #: human label; reconstructed laws end with "(reconstructed)"
+    nominal: RobotModel  #: the model the controller computes with
 
     def update(self, t: float, q: np.ndarray, dq: np.ndarray, ref: RefSample) -> np.ndarray:
         """Joint torques for the state (t, q, dq); also sets ``self.last``."""
 
     def reset(self) -> None:
         """Forget integral/adaptive states (back to their initial values)."""
+
+    def parameters(self) -> dict[str, Any]:
+        """The gains in use, by name (for run metadata)."""
 
     @property
     def last(self) -> ControllerOutput | None:
@@ -73,6 +80,8 @@ class NominalModelController:
 
     name: str
     label: str
+    #: names of the gain attributes that :meth:`parameters` reports
+    GAINS: tuple[str, ...] = ()
 
     def __init__(self, nominal: RobotModel, effort_limit: ArrayLike | None = None) -> None:
         self.nominal = nominal
@@ -84,6 +93,10 @@ class NominalModelController:
     @property
     def last(self) -> ControllerOutput | None:
         return self._last
+
+    def parameters(self) -> dict[str, Any]:
+        """The gains (``GAINS``) and the effort limit in use."""
+        return {**{name: getattr(self, name) for name in self.GAINS}, "effort_limit": self._effort_limit}
 
     @property
     def effort_limit(self) -> np.ndarray:

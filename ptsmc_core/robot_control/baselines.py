@@ -20,6 +20,7 @@ import numpy as np
 from ..control_law import sig
 from ..robots import RobotModel
 from .base import ArrayLike, NominalModelController, RefSample
+from .schema import DEFAULTS as _D
 
 #: Below this ||s|| the unit vector s/||s|| of NFTSMC becomes s/NFTSMC_S_EPS (0 at s = 0).
 NFTSMC_S_EPS = 1e-9
@@ -27,7 +28,8 @@ NFTSMC_S_EPS = 1e-9
 SOPSMC_E_EPS = 1e-9
 
 
-def _merge(obj: object, names: tuple[str, ...], gains: dict[str, float], nonnegative: tuple[str, ...]) -> dict[str, float]:
+def _merge(obj: object, names: tuple[str, ...], gains: dict[str, float],
+           nonnegative: tuple[str, ...]) -> dict[str, float]:
     """The current gains of ``obj`` updated with ``gains`` (checked: known names, >= 0 where required)."""
     unknown = sorted(set(gains) - set(names))
     if unknown:
@@ -50,18 +52,19 @@ class NFTSMCController(NominalModelController):
     """
 
     name = "nftsmc"
+    GAINS = ("gamma1", "gamma2", "M1", "M2", "b0", "b1", "b2")
     label = "NFTSMC (Yang & Yang 2011)"
 
     def __init__(
         self,
         nominal: RobotModel,
-        gamma1: float = 5.0,
-        gamma2: float = 5.0 / 3.0,
-        M1: float = 1.0,
-        M2: float = 2.0,
-        b0: float = 12.0,
-        b1: float = 2.2,
-        b2: float = 2.8,
+        gamma1: float = _D["nftsmc_gamma1"],
+        gamma2: float = _D["nftsmc_gamma2"],
+        M1: float = _D["nftsmc_M1"],
+        M2: float = _D["nftsmc_M2"],
+        b0: float = _D["nftsmc_b0"],
+        b1: float = _D["nftsmc_b1"],
+        b2: float = _D["nftsmc_b2"],
         effort_limit: ArrayLike | None = None,
     ) -> None:
         super().__init__(nominal, effort_limit)
@@ -69,9 +72,10 @@ class NFTSMCController(NominalModelController):
 
     def set_params(self, **gains: float) -> None:
         """Replace any of gamma1, gamma2, M1, M2, b0, b1, b2."""
-        g = _merge(self, ("gamma1", "gamma2", "M1", "M2", "b0", "b1", "b2"), gains, ("M1", "M2", "b0", "b1", "b2"))
+        g = _merge(self, self.GAINS, gains, ("M1", "M2", "b0", "b1", "b2"))
         if not (1.0 < g["gamma2"] < 2.0 and g["gamma1"] > g["gamma2"]):
-            raise ValueError(f"gamma1 = {g['gamma1']}, gamma2 = {g['gamma2']} must satisfy 1 < gamma2 < 2, gamma1 > gamma2")
+            raise ValueError(f"gamma1 = {g['gamma1']}, gamma2 = {g['gamma2']} must satisfy 1 < gamma2 < 2, "
+                             "gamma1 > gamma2")
         self.__dict__.update(g)
 
     def reset(self) -> None:
@@ -105,21 +109,22 @@ class FixedTSMCController(NominalModelController):
     """
 
     name = "fixed_tsmc"
+    GAINS = ("delta", "p", "q", "r", "k", "K0", "K1", "K2", "b0", "b1")
     label = "Fixed TSMC (Su et al. 2020) (reconstructed)"
 
     def __init__(
         self,
         nominal: RobotModel,
-        delta: float = 0.01,
-        p: float = 0.5,
-        q: float = 1.2,
-        r: float = 1.2,
-        k: float = 1.0,
-        K0: float = 5.0,
-        K1: float = 10.0,
-        K2: float = 10.0,
-        b0: float = 12.0,
-        b1: float = 12.0,
+        delta: float = _D["fixed_tsmc_delta"],
+        p: float = _D["fixed_tsmc_p"],
+        q: float = _D["fixed_tsmc_q"],
+        r: float = _D["fixed_tsmc_r"],
+        k: float = _D["fixed_tsmc_k"],
+        K0: float = _D["fixed_tsmc_K0"],
+        K1: float = _D["fixed_tsmc_K1"],
+        K2: float = _D["fixed_tsmc_K2"],
+        b0: float = _D["fixed_tsmc_b0"],
+        b1: float = _D["fixed_tsmc_b1"],
         effort_limit: ArrayLike | None = None,
     ) -> None:
         super().__init__(nominal, effort_limit)
@@ -127,7 +132,7 @@ class FixedTSMCController(NominalModelController):
 
     def set_params(self, **gains: float) -> None:
         """Replace any of delta, p, q, r, k, K0, K1, K2, b0, b1."""
-        g = _merge(self, ("delta", "p", "q", "r", "k", "K0", "K1", "K2", "b0", "b1"), gains,
+        g = _merge(self, self.GAINS, gains,
                    ("K0", "K1", "K2", "b0", "b1"))
         for name in ("delta", "p", "q", "r", "k"):
             if not g[name] > 0.0:
@@ -188,21 +193,22 @@ class SOPSMCController(NominalModelController):
     """
 
     name = "sopsmc"
+    GAINS = ("k", "Tc0", "Tc1", "Tc2", "m0", "m1", "m2", "q0", "q1", "q2")
     label = "SOPSMC (Jiménez-Rodríguez et al. 2017) (reconstructed)"
 
     def __init__(
         self,
         nominal: RobotModel,
-        k: float = 0.0,
-        Tc0: float = 0.5,
-        Tc1: float = 1.0,
-        Tc2: float = 1.0,
-        m0: float = 1.0,
-        m1: float = 1.0,
-        m2: float = 1.0,
-        q0: float = 0.5,
-        q1: float = 0.3,
-        q2: float = 0.5,
+        k: float = _D["sopsmc_k"],
+        Tc0: float = _D["sopsmc_Tc0"],
+        Tc1: float = _D["sopsmc_Tc1"],
+        Tc2: float = _D["sopsmc_Tc2"],
+        m0: float = _D["sopsmc_m0"],
+        m1: float = _D["sopsmc_m1"],
+        m2: float = _D["sopsmc_m2"],
+        q0: float = _D["sopsmc_q0"],
+        q1: float = _D["sopsmc_q1"],
+        q2: float = _D["sopsmc_q2"],
         effort_limit: ArrayLike | None = None,
     ) -> None:
         super().__init__(nominal, effort_limit)
@@ -211,7 +217,7 @@ class SOPSMCController(NominalModelController):
 
     def set_params(self, **gains: float) -> None:
         """Replace any of k, Tc0, Tc1, Tc2, m0, m1, m2, q0, q1, q2 (the integral state is kept)."""
-        g = _merge(self, ("k", "Tc0", "Tc1", "Tc2", "m0", "m1", "m2", "q0", "q1", "q2"), gains, ("k",))
+        g = _merge(self, self.GAINS, gains, ("k",))
         for name in ("Tc0", "Tc1", "Tc2", "m0", "m1", "m2"):
             if not g[name] > 0.0:
                 raise ValueError(f"{name} = {g[name]} must be > 0")
@@ -246,7 +252,8 @@ class SOPSMCController(NominalModelController):
         if self._sigma0 is None:
             self._sigma0 = sigma
         xi = sigma - self._sigma0 + self._integral
-        u = -dphi(e1, self.m1, self.q1, self.Tc1) * e2 - phi2 - phi(xi, self.m0, self.q0, self.Tc0) - self.k * np.sign(xi)
+        u = (-dphi(e1, self.m1, self.q1, self.Tc1) * e2 - phi2 - phi(xi, self.m0, self.q0, self.Tc0)
+             - self.k * np.sign(xi))
         self._phi2 = phi2
         tau = self._torque(q, dq, u + ref.ddq)
         return self._finish(tau, e1, e2, {"s": sigma, "xi": xi, "u": u}, False)

@@ -11,7 +11,8 @@ defaults.
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from ..params import PTSMC_SCHEMA, PTSMCParams
 from ..robots import RobotModel

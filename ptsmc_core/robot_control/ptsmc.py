@@ -12,15 +12,18 @@ Gains are plain attributes replaced through ``set_params`` between updates
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 from ..control_law import law_constants
 from ..params import PTSMCParams
 from ..robots import RobotModel
-from ._kernels import ACC, B_HAT, E1, E2, K, S, S_A, U, theorem2_joints, theorem3_joints
+from ._kernels import ACC, B_HAT, E1, E2, S_A, K, S, U, theorem2_joints, theorem3_joints
 from .base import ArrayLike, NominalModelController, RefSample
+from .schema import DEFAULTS as _D
 from .schema import per_joint
+
 
 def _stack(q: np.ndarray, dq: np.ndarray, ref: RefSample, n: int) -> np.ndarray:
     """The kernels' ``x``: rows q, dq, q_d, dq_d, ddq_d as one (5, n) float array
@@ -40,14 +43,15 @@ class PTSMCController(NominalModelController):
 
     name = "proposed"
     label = "proposed PTSMC (Theorem 2)"
+    GAINS = ("b0", "b1", "b2")
 
     def __init__(
         self,
         nominal: RobotModel,
         params: PTSMCParams,
-        b0: ArrayLike | float = 9.5,
-        b1: ArrayLike | float = 2.2,
-        b2: ArrayLike | float = 2.8,
+        b0: ArrayLike | float = _D["b0"],
+        b1: ArrayLike | float = _D["b1"],
+        b2: ArrayLike | float = _D["b2"],
         effort_limit: ArrayLike | None = None,
     ) -> None:
         super().__init__(nominal, effort_limit)
@@ -71,6 +75,9 @@ class PTSMCController(NominalModelController):
             self.params = params
         self.__dict__.update(bounds)
         self._gains = np.array((self.b0, self.b1, self.b2))  # the kernel's (3, n) gains
+
+    def parameters(self) -> dict[str, Any]:
+        return {**self.params.as_dict(), **super().parameters()}
 
     def reset(self) -> None:
         self._last = None
@@ -100,20 +107,21 @@ class AdaptivePTSMCController(NominalModelController):
 
     name = "proposed_adaptive"
     label = "proposed adaptive PTSMC (Theorem 3)"
+    GAINS = ("lambda0", "lambda1", "lambda2", "sqrt_sa_min", "leakage", "b_hat_max")
 
     def __init__(
         self,
         nominal: RobotModel,
         params: PTSMCParams,
-        lambda0: float = 0.3,
-        lambda1: float = 0.3,
-        lambda2: float = 0.1,
-        b0_hat_init: ArrayLike | float = 0.0,
-        b1_hat_init: ArrayLike | float = 0.0,
-        b2_hat_init: ArrayLike | float = 0.0,
-        sqrt_sa_min: float = 1e-6,
-        leakage: float = 0.0,
-        b_hat_max: float = math.inf,
+        lambda0: float = _D["lambda0"],
+        lambda1: float = _D["lambda1"],
+        lambda2: float = _D["lambda2"],
+        b0_hat_init: ArrayLike | float = _D["b0_hat_init"],
+        b1_hat_init: ArrayLike | float = _D["b1_hat_init"],
+        b2_hat_init: ArrayLike | float = _D["b2_hat_init"],
+        sqrt_sa_min: float = _D["sqrt_sa_min"],
+        leakage: float = _D["leakage"],
+        b_hat_max: float = _D["b_hat_max"],
         effort_limit: ArrayLike | None = None,
     ) -> None:
         super().__init__(nominal, effort_limit)
@@ -171,6 +179,10 @@ class AdaptivePTSMCController(NominalModelController):
         # the kernel's par: dt (set per update), the rates, the guard, leakage, projection
         self._par = np.array([0.0, self.lambda0, self.lambda1, self.lambda2, self.sqrt_sa_min,
                               self.leakage, self.b_hat_max])
+
+    def parameters(self) -> dict[str, Any]:
+        init = dict(zip(("b0_hat_init", "b1_hat_init", "b2_hat_init"), self._init))
+        return {**self.params.as_dict(), **super().parameters(), **init}
 
     def reset(self) -> None:
         """Estimates back to b*_hat_init; forget the time of the last update."""

@@ -48,6 +48,7 @@ __all__ = [
     "RobotSpec",
     "TwoLinkParams",
     "build_robot",
+    "build_two_link",
     "build_rrp_a",
     "build_rrp_b",
     "configure_model",

@@ -80,7 +80,7 @@ class _BoundPin(partial):
         return _bound, (self.robot, self.pin_name)
 
 
-def _bound(robot: "RobotModel", name: str) -> _BoundPin:
+def _bound(robot: RobotModel, name: str) -> _BoundPin:
     fn = _BoundPin(getattr(pin, name), robot.model, robot.data)
     fn.robot, fn.pin_name = robot, name
     return fn

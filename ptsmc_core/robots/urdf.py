@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -149,7 +149,7 @@ def from_urdf(
     )
 
 
-@lru_cache(maxsize=None)
+@cache
 def _load_erd(name: str) -> tuple[pin.Model, np.ndarray]:
     import example_robot_data as erd
 

@@ -329,7 +329,7 @@ def _add_to_parent(wj, wp):
 
 @njit
 def _rk4(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sines):
-    """Classical RK4, the same formulas and order as ``sim.robot._rk4_arrays``."""
+    """Classical RK4, the same formulas and order as ``sim.plant._rk4_arrays``."""
     half = 0.5 * h
     sixth = h / 6.0
     n = q.shape[0]

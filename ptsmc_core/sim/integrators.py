@@ -11,7 +11,7 @@ transient, where τ runs ~|f| times faster than t, is never forced). Halving
 """
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -8,8 +8,8 @@ Dormand-Prince of :mod:`.integrators` with the log-domain control law.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

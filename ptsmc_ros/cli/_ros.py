@@ -9,8 +9,9 @@ import functools
 import os
 import sys
 import time
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any, Callable, Iterator
+from typing import Any
 
 import rclpy
 from rclpy.exceptions import NameValidationException

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import array
 import sys
-from typing import Any, Optional
+from typing import Any
 
 import numpy
 import yaml
@@ -54,7 +54,7 @@ def _array_info(value: Any, field_type: Any) -> str:
 
 
 def convert_value(
-    value: Any, *, field_type: Any = None, truncate_length: Optional[int] = None,
+    value: Any, *, field_type: Any = None, truncate_length: int | None = None,
     no_arr: bool = False, no_str: bool = False,
 ) -> Any:
     """Convert a field value to plain Python (dict, list, str, int, float, bool)."""
@@ -83,7 +83,7 @@ def convert_value(
 
 
 def message_to_dict(
-    msg: Any, *, truncate_length: Optional[int] = None, no_arr: bool = False,
+    msg: Any, *, truncate_length: int | None = None, no_arr: bool = False,
     no_str: bool = False,
 ) -> dict[str, Any]:
     """Convert a message to a dict whose keys follow the field declaration order."""
@@ -95,7 +95,7 @@ def message_to_dict(
 
 
 def message_to_yaml(
-    msg: Any, *, truncate_length: Optional[int] = None, no_arr: bool = False,
+    msg: Any, *, truncate_length: int | None = None, no_arr: bool = False,
     no_str: bool = False, flow_style: bool = False,
 ) -> str:
     """Convert a message to YAML text (block style unless ``flow_style``)."""
@@ -105,7 +105,7 @@ def message_to_yaml(
 
 
 def _csv_value(
-    value: Any, field_type: Any, truncate_length: Optional[int], no_arr: bool, no_str: bool,
+    value: Any, field_type: Any, truncate_length: int | None, no_arr: bool, no_str: bool,
 ) -> str:
     if isinstance(value, _SEQUENCES):
         if no_arr and field_type is not None:
@@ -127,7 +127,7 @@ def _csv_value(
 
 
 def message_to_csv(
-    msg: Any, *, truncate_length: Optional[int] = None, no_arr: bool = False,
+    msg: Any, *, truncate_length: int | None = None, no_arr: bool = False,
     no_str: bool = False,
 ) -> str:
     """Convert a message to one line of comma-separated values, nested fields flattened."""

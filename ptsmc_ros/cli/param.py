@@ -9,8 +9,7 @@ from rcl_interfaces.msg import Parameter, ParameterDescriptor, ParameterType, Pa
 from rclpy.parameter import PARAMETER_SEPARATOR_STRING, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 
-from ptsmc_ros.cli._ros import (
-    add_spin_time_argument, add_timeout_argument, CliError, fail, guarded, Session, session)
+from ptsmc_ros.cli._ros import CliError, Session, add_spin_time_argument, add_timeout_argument, fail, guarded, session
 
 TYPE_NAMES = {
     ParameterType.PARAMETER_BOOL: 'boolean',
@@ -259,7 +258,7 @@ def _read_parameter_file(path: str, node_name: str, use_wildcard: bool) -> dict[
         with open(path, encoding='utf-8') as stream:
             content = yaml.safe_load(stream)
     except (OSError, yaml.YAMLError) as error:
-        raise CliError(f'Cannot read parameter file {path}: {error}')
+        raise CliError(f'Cannot read parameter file {path}: {error}') from None
     if not isinstance(content, dict):
         raise CliError(f'{path} is not a ROS parameter file')
     keys = (['/**'] if use_wildcard else []) + [node_name, node_name.lstrip('/')]

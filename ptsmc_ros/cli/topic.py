@@ -7,18 +7,15 @@ import math
 import sys
 import time
 from collections import deque
-from typing import Any, Optional
+from typing import Any
 
 from rclpy.expand_topic_name import expand_topic_name
-from rclpy.qos import (
-    QoSDurabilityPolicy, QoSHistoryPolicy, QoSPresetProfiles, QoSProfile, QoSReliabilityPolicy)
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSPresetProfiles, QoSProfile, QoSReliabilityPolicy
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rclpy.validate_full_topic_name import validate_full_topic_name
 
-from ptsmc_ros.cli._ros import (
-    add_spin_time_argument, CliError, guarded, Session, session, WAIT_TIMEOUT)
-from ptsmc_ros.cli.msg_yaml import (
-    convert_value, DEFAULT_TRUNCATE_LENGTH, is_message, message_to_csv, message_to_yaml)
+from ptsmc_ros.cli._ros import WAIT_TIMEOUT, CliError, Session, add_spin_time_argument, guarded, session
+from ptsmc_ros.cli.msg_yaml import DEFAULT_TRUNCATE_LENGTH, convert_value, is_message, message_to_csv, message_to_yaml
 
 DEFAULT_WINDOW_SIZE = 10000
 
@@ -36,7 +33,7 @@ def import_message(type_name: str) -> type:
         raise CliError(f"Cannot import message type '{type_name}'") from None
 
 
-def _topic_type(s: Session, topic: str) -> Optional[str]:
+def _topic_type(s: Session, topic: str) -> str | None:
     for name, types in s.node.get_topic_names_and_types():
         if name == topic:
             if len(types) > 1:
@@ -56,7 +53,7 @@ def _resolve(s: Session, topic_name: str) -> str:
     return topic
 
 
-def _discover_type(s: Session, topic: str, timeout: float) -> Optional[str]:
+def _discover_type(s: Session, topic: str, timeout: float) -> str | None:
     """Wait up to ``timeout`` for ``topic`` to appear in the graph; return its type name."""
     found: list[str] = []
 
@@ -111,7 +108,7 @@ def choose_qos(s: Session, topic: str, args: argparse.Namespace) -> QoSProfile:
     return profile
 
 
-def field_path(msg_class: type, field: Optional[str]) -> list[str]:
+def field_path(msg_class: type, field: str | None) -> list[str]:
     """Split ``--field a.b`` and check every part against the message definition."""
     if field is None:
         return []
@@ -180,8 +177,8 @@ class RateWindow:
 
     def __init__(self, size: int) -> None:
         self.intervals: deque[int] = deque(maxlen=size)
-        self.last: Optional[int] = None
-        self.last_report: Optional[int] = None
+        self.last: int | None = None
+        self.last_report: int | None = None
 
     def tick(self, now_ns: int) -> None:
         """Record one message received at ``now_ns``."""
@@ -191,7 +188,7 @@ class RateWindow:
             self.intervals.append(now_ns - self.last)
         self.last = now_ns
 
-    def report(self, force: bool = False) -> Optional[str]:
+    def report(self, force: bool = False) -> str | None:
         """The statistics line, once per second of received messages (or now if ``force``)."""
         if not self.intervals or self.last is None:
             return None
@@ -207,9 +204,8 @@ class RateWindow:
         mean = sum(self.intervals) / n
         std_dev = math.sqrt(sum((x - mean) ** 2 for x in self.intervals) / n)
         rate = 1e9 / mean if mean > 0 else 0.0
-        return ('average rate: %.3f\n\tmin: %.3fs max: %.3fs std dev: %.5fs window: %s'
-                % (rate, min(self.intervals) * 1e-9, max(self.intervals) * 1e-9,
-                   std_dev * 1e-9, n))
+        return (f'average rate: {rate:.3f}\n\tmin: {min(self.intervals) * 1e-9:.3f}s '
+                f'max: {max(self.intervals) * 1e-9:.3f}s std dev: {std_dev * 1e-9:.5f}s window: {n}')
 
 
 def _hz(args: argparse.Namespace) -> int:

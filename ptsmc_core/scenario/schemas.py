@@ -1,24 +1,51 @@
-"""Parameters of the ``sim_robot`` node, declared once (ROS declarations, params files, README).
+"""The two nodes' parameter schemas, declared once (validation, ROS declarations, params files, README).
 
-Disturbances are a list of terms (``disturbance``), summed: each is a paper profile name
-(``example3``, ``example5``, ``example6``), ``none``, or a YAML mapping ``kind: {options}`` for
-:func:`ptsmc_core.disturbances.make_disturbance` (``sine``, ``step``, ``ramp``, ``noise``) with
-optional ``t_start`` / ``duration`` keys that window the term, e.g.
-``"sine: {amplitude: [2.0, 1.0], omega: 1.0}"`` or
-``"step: {t0: 0.0, value: 5.0, t_start: 1.0, duration: 0.2}"``.
+``CONTROLLER_NODE_SCHEMA``: the nominal model, the law and its gains
+(:data:`~ptsmc_core.robot_control.schema.ROBOT_CONTROL_SCHEMA`), the reference, and the
+controller's timing and fault policies. ``SIM_SCHEMA``: the true model, the initial state, the
+stepping mode and sizes, the effort limit and the disturbance.
 """
 from __future__ import annotations
 
-import math
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping
+from typing import Any
 
-import yaml
+from ..robot_control.schema import ROBOT_CONTROL_SCHEMA
+from ..schema import NONNEGATIVE, POSITIVE, Field, Interval, Rule, Schema
+from .names import CONTROLLER_NODE, SIM_NODE
+from .reference import REFERENCE_FIELDS
+from .robot import robot_fields
 
-from ptsmc_core.disturbances import DISTURBANCE_KINDS, Disturbance, Sum, Window, Zero, make_disturbance
-from ptsmc_core.schema import NONNEGATIVE, Field, Interval, Rule, Schema
-from ptsmc_ros.parameters import robot_fields
+__all__ = ["CONTROLLER_NODE", "CONTROLLER_NODE_SCHEMA", "MODES", "SIM_NODE", "SIM_SCHEMA", "STALE_OUTPUTS",
+           "TIME_JUMP_POLICIES", "n_sub"]
 
+STALE_OUTPUTS = ("zero", "hold", "gravity")
+TIME_JUMP_POLICIES = ("reset", "keep")
 MODES = ("lockstep", "realtime")
+
+CONTROLLER_NODE_SCHEMA = (
+    Schema.of(robot_fields("two_link_nominal", "nominal")) + ROBOT_CONTROL_SCHEMA
+    + Schema.of([
+        *REFERENCE_FIELDS,
+        Field("state_timeout", "double", 0.5,
+              "wall time without a new valid joint state after which the stale_output command is sent "
+              "(0 = off)", NONNEGATIVE, unit="s", group="timing"),
+        Field("stale_output", "string", "zero",
+              "command while the joint state is stale: zero effort, hold (the last command) or gravity "
+              "(nominal G0(q) at the last position), clamped to effort_limit", choices=STALE_OUTPUTS,
+              group="timing"),
+        Field("stale_period", "double", 0.0,
+              "wall period at which the stale_output command is re-sent while stale (0 = sent once)",
+              NONNEGATIVE, unit="s", group="timing"),
+        Field("max_time_jump", "double", 0.5,
+              "a state stamp more than this after the previous one is a time jump (as is any step "
+              "backwards)", POSITIVE, unit="s", group="timing"),
+        Field("on_time_jump", "string", "reset",
+              "policy on a time jump: reset (integrators and adaptive estimates back to their initial "
+              "values) or keep (estimates kept; a step backwards still restarts the reference)",
+              choices=TIME_JUMP_POLICIES, group="timing"),
+    ])
+)
 
 
 def _steps_per_period(v: Mapping[str, Any]) -> float:
@@ -75,28 +102,3 @@ SIM_SCHEMA = Schema.of(
 def n_sub(values: Mapping[str, Any]) -> int:
     """Plant steps per control period."""
     return int(round(_steps_per_period(values)))
-
-
-def _term(spec: str, n: int) -> Disturbance:
-    parsed = yaml.safe_load(spec) if spec.strip() else "none"
-    if isinstance(parsed, str):
-        return make_disturbance(parsed, n)
-    if not (isinstance(parsed, dict) and len(parsed) == 1):
-        raise ValueError(f"term {spec!r} must be a kind ({', '.join(DISTURBANCE_KINDS)}) or 'kind: {{options}}'")
-    (kind, options), = parsed.items()
-    options = dict(options or {})
-    t_start = float(options.pop("t_start", 0.0))
-    duration = float(options.pop("duration", math.inf))
-    term = make_disturbance(str(kind), n, **options)
-    return term if (t_start, duration) == (0.0, math.inf) else Window(term, t_start, duration)
-
-
-def make_sim_disturbance(terms: Sequence[str], n: int) -> Disturbance:
-    """The sum of the ``disturbance`` terms for ``n`` joints (ValueError naming the bad term)."""
-    built = []
-    for spec in terms:
-        try:
-            built.append(_term(spec, n))
-        except (ValueError, TypeError, yaml.YAMLError) as exc:
-            raise ValueError(f"disturbance term {spec!r}: {str(exc).splitlines()[0]}") from None
-    return Sum(*built) if built else Zero(n)

@@ -15,252 +15,44 @@ summary lists the per-topic counts and any lost messages; metrics and plots are 
 """
 from __future__ import annotations
 
+import argparse
+import functools
 import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+import numpy as np
+import rclpy
+from rclpy.executors import Executor
+from rclpy.node import HIDDEN_NODE_PREFIX, Node
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import SetBool
 
-import argparse  # noqa: E402
-import functools  # noqa: E402
-import importlib  # noqa: E402
-import shutil  # noqa: E402
-import signal  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import threading  # noqa: E402
-import time  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import TYPE_CHECKING, Any, Callable, Mapping  # noqa: E402
-
-import json  # noqa: E402
-
-import numpy as np  # noqa: E402
-import rclpy  # noqa: E402
-import yaml  # noqa: E402
-from rclpy.executors import Executor  # noqa: E402
-from rclpy.node import HIDDEN_NODE_PREFIX, Node  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.signals import SignalHandlerOptions  # noqa: E402
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
-from rosbags.typesys import Stores, get_typestore  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from std_srvs.srv import SetBool  # noqa: E402
-
-from ptsmc_core import metrics as M  # noqa: E402
-from ptsmc_ros.process import PUBLISH_COUNTS_ENV, discovery_settings, make_executor  # noqa: E402
+from ptsmc_core import metrics as M
+from ptsmc_core.scenario import CONTROLLER_NODE, PARAMS_DIR, SIM_NODE, Scenario
+from ptsmc_ros.controller.node import MONITORS
+from ptsmc_ros.demo.bag import RECORD_QOS, Recorder, Trace, trace_from_bag
+from ptsmc_ros.demo.supervise import STOP_TIMEOUT, fastdds_env, interrupt_all, node_command, read_published, stop
+from ptsmc_ros.runtime.process import PUBLISH_COUNTS_ENV, discovery_settings, make_executor
 
 if TYPE_CHECKING:
-    from ptsmc_core.sim.robot import RobotRun
+    from ptsmc_core.sim.run import RobotRun
 
-# The nodes, the models and matplotlib are imported where they are used: ``ptsmc param``
-# and the other verbs import this module to register ``demo`` and must start quickly.
-CONTROLLER_NODE = "ptsmc_controller"
-SIM_NODE = "sim_robot"
-PARAMS_DIR = Path(__file__).resolve().parents[1] / "params"
-#: The recorder's readers keep everything until the bag writer has taken it.
-RECORD_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 START_TIMEOUT = 30.0
 MATCH_SETTLE = 1.0
-STOP_TIMEOUT = 10.0
 #: After the nodes exited: wall time for the recorder to take what is still queued (interrupted
 #: runs get less, to exit within 2 s of the signal).
 DRAIN_TIMEOUT = 10.0
 DRAIN_TIMEOUT_INTERRUPTED = 1.0
-
-
-@functools.cache
-def typestore() -> Any:
-    """The rosbags type store of ROS 2 Jazzy (message definitions, CDR)."""
-    return get_typestore(Stores.ROS2_JAZZY)
-
-
-# -- the scenario, offline ---------------------------------------------------------------------
-def load_params_file(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(controller values, sim values) of a params file, validated by the node schemas."""
-    from ptsmc_ros.controller_node import CONTROLLER_NODE_SCHEMA
-    from sim_robot_node.schema import SIM_SCHEMA
-
-    content = yaml.safe_load(Path(path).read_text())
-
-    def section(node: str, schema) -> dict[str, Any]:
-        values = (content.get(node) or {}).get("ros__parameters") or {}
-        return schema.validate({k: v for k, v in values.items() if k in schema})
-
-    return section(CONTROLLER_NODE, CONTROLLER_NODE_SCHEMA), section(SIM_NODE, SIM_SCHEMA)
-
-
-def offline_run(path: Path, duration: float) -> "RobotRun":
-    """:func:`simulate_robot` on the scenario of a params file, with the nodes' step sizes."""
-    from ptsmc_core.robot_control.factory import make_controller
-    from ptsmc_core.sim.robot import simulate_robot
-    from ptsmc_ros.controller_node import parameter_reference
-    from ptsmc_ros.parameters import build_robot_model
-    from sim_robot_node.schema import make_sim_disturbance
-
-    cv, sv = load_params_file(path)
-    plant, nominal = build_robot_model(sv), build_robot_model(cv)
-    q0 = np.array(sv["q0"] or plant.home, dtype=float)
-    dq0 = np.array(sv["dq0"] or np.zeros(plant.nv), dtype=float)
-    return simulate_robot(
-        plant, make_controller(cv["controller"], nominal, cv), parameter_reference(cv, nominal.nv, q0), q0, dq0,
-        duration, disturbance=make_sim_disturbance(sv["disturbance"], plant.nv), dt_control=sv["dt_control"],
-        dt_plant=sv["dt_plant"], effort_limit=sv["effort_limit"] or plant.effort_limit)
-
-
-# -- recording ---------------------------------------------------------------------------------
-class Recorder:
-    """Subscribes (serialized) to every topic in the graph and writes it to a rosbag2 bag."""
-
-    def __init__(self, node: Node, bag: Path) -> None:
-        self.node = node
-        self.writer = Writer(bag, version=Writer.VERSION_LATEST, storage_plugin=StoragePlugin.MCAP)
-        self.writer.open()
-        self.connections: dict[str, Any] = {}
-        self.subscriptions: dict[str, Any] = {}
-        self.counts: dict[str, int] = {}
-        self.skipped: set[str] = set()
-
-    def discover(self) -> None:
-        """Subscribe to topics that appeared since the last call."""
-        for topic, types in self.node.get_topic_names_and_types():
-            if topic in self.subscriptions or topic in self.skipped:
-                continue
-            msgtype = types[0]
-            if len(types) != 1 or msgtype not in typestore().types:
-                self.skipped.add(topic)
-                continue
-            package, _, name = msgtype.split("/")
-            cls = getattr(importlib.import_module(f"{package}.msg"), name)
-            self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=typestore())
-            self.counts[topic] = 0
-            self.subscriptions[topic] = self.node.create_subscription(
-                cls, topic, self._writer_for(topic), RECORD_QOS, raw=True)
-
-    def _writer_for(self, topic: str) -> Callable[[bytes], None]:
-        connection = self.connections[topic]
-
-        def write(data: bytes) -> None:
-            self.writer.write(connection, time.time_ns(), data)
-            self.counts[topic] += 1
-        return write
-
-    def ready(self, topics: tuple[str, ...]) -> bool:
-        """Subscribed to each of ``topics`` and matched with its publisher."""
-        return all(t in self.subscriptions and self.subscriptions[t].get_publisher_count() > 0 for t in topics)
-
-    def drain(self, executor: Executor, published: Mapping[str, int], topics: tuple[str, ...],
-              timeout: float) -> None:
-        """Take queued messages until each of ``topics`` has its ``published`` count (or ``timeout``),
-        then whatever else arrives within 0.1 s."""
-        deadline = time.monotonic() + timeout
-        while (any(self.counts.get(t, 0) < published.get(t, 0) for t in topics)
-               and time.monotonic() < deadline):
-            executor.spin_once(timeout_sec=0.02)
-        quiet = time.monotonic() + 0.1
-        while time.monotonic() < quiet:
-            executor.spin_once(timeout_sec=0.02)
-
-    def close(self) -> None:
-        if self.writer is not None:
-            self.writer.close()
-            self.writer = None
-
-
-def read_bag(bag: Path, topics: tuple[str, ...]) -> dict[str, list[Any]]:
-    """Deserialized messages of ``topics``, in bag order."""
-    out: dict[str, list[Any]] = {t: [] for t in topics}
-    with Reader(bag) as reader:
-        connections = [c for c in reader.connections if c.topic in out]
-        for connection, _, data in reader.messages(connections=connections):
-            out[connection.topic].append(typestore().deserialize_cdr(data, connection.msgtype))
-    return out
-
-
-@dataclass
-class Trace:
-    """Stamped arrays from the bag, one row per control step (by /joint_states stamp)."""
-
-    t: np.ndarray
-    q: np.ndarray
-    q_d: np.ndarray
-    e: np.ndarray
-    tau: np.ndarray
-
-
-def _stamp(msg: Any) -> int:
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-
-
-def trace_from_bag(bag: Path) -> Trace:
-    """The loop's signals by stamp: q (joint_states), q_d, e and tau (the controller's topics)."""
-    topics = ("/joint_states", *(f"/{CONTROLLER_NODE}/{n}" for n in ("reference", "error", "command")))
-    msgs = read_bag(bag, topics)
-    by_stamp = [{_stamp(m): m for m in msgs[t]} for t in topics]
-    stamps = sorted(set.intersection(*(set(d) for d in by_stamp)))
-    states, refs, errors, commands = ([d[s] for s in stamps] for d in by_stamp)
-    return Trace(
-        t=np.array(stamps) * 1e-9,
-        q=np.array([m.position for m in states]),
-        q_d=np.array([m.position for m in refs]),
-        e=np.array([m.position for m in errors]),
-        tau=np.array([m.effort for m in commands]),
-    )
-
-
-# -- processes -----------------------------------------------------------------------------------
-def node_command(executable: str, params_file: Path, *overrides: str) -> list[str]:
-    """``<venv>/bin/<executable> --ros-args --params-file <file> [-p name:=value ...]``."""
-    extra = [arg for o in overrides for arg in ("-p", o)]
-    return [str(Path(sys.executable).parent / executable), "--ros-args", "--params-file", str(params_file), *extra]
-
-
-#: Fast DDS repairs a sample a slow reader missed (e.g. a full shared-memory queue) when the
-#: writer's next heartbeat arrives: every 3 s by default, longer than the recorder's drain after
-#: an interrupt. The demo's nodes send one every 50 ms (a writer-side time, not a ROS QoS).
-FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <data_writer profile_name="ptsmc_demo_writer" is_default_profile="true">
-    <times>
-      <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
-    </times>
-  </data_writer>
-</profiles>
-"""
-
-
-def fastdds_env(out: Path) -> dict[str, str]:
-    """Environment for the nodes: the profile above, unless the user gave one."""
-    if os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE"):
-        return {}
-    path = out / "fastdds_profile.xml"
-    path.write_text(FASTDDS_PROFILE)
-    return {"FASTRTPS_DEFAULT_PROFILES_FILE": str(path)}
-
-
-def interrupt_all(processes: Mapping[str, subprocess.Popen]) -> None:
-    """SIGINT every process still running."""
-    for proc in processes.values():
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-
-
-def stop(processes: Mapping[str, subprocess.Popen], timeout: float = STOP_TIMEOUT) -> dict[str, int]:
-    """SIGINT every process (again every 0.5 s: a supervised node needs two), wait, kill what is
-    left after ``timeout``; exit statuses by name."""
-    deadline = time.monotonic() + timeout
-    while any(proc.poll() is None for proc in processes.values()) and time.monotonic() < deadline:
-        interrupt_all(processes)
-        for proc in processes.values():
-            try:
-                proc.wait(timeout=min(0.5, max(deadline - time.monotonic(), 0.01)))
-            except subprocess.TimeoutExpired:
-                pass
-    codes = {}
-    for name, proc in processes.items():
-        if proc.poll() is None:
-            proc.kill()
-        codes[name] = proc.wait()
-    return codes
 
 
 class DemoError(RuntimeError):
@@ -281,19 +73,6 @@ def _spin_until(executor: Executor, done: Callable[[], bool], timeout: float, wh
         if time.monotonic() > deadline:
             raise DemoError(f"timed out after {timeout:g} s waiting for {what}")
         executor.spin_once(timeout_sec=0.02)
-
-
-def read_published(paths: Mapping[str, Path]) -> dict[str, int]:
-    """Messages published per topic, summed over the nodes' ``$PTSMC_PUBLISH_COUNTS`` files."""
-    total: dict[str, int] = {}
-    for path in paths.values():
-        try:
-            counts = json.loads(path.read_text())
-        except (OSError, ValueError):
-            continue  # the node did not exit cleanly: its counts are unknown
-        for topic, n in counts.items():
-            total[topic] = total.get(topic, 0) + int(n)
-    return total
 
 
 @dataclass
@@ -317,8 +96,6 @@ class DemoResult:
 
 def loop_topics() -> tuple[str, ...]:
     """The topics the nodes publish only while the loop runs (from the first simulator state on)."""
-    from ptsmc_ros.controller_node import MONITORS
-
     return ("/clock", "/joint_states", f"/{SIM_NODE}/disturbance", "/effort_controller/commands",
             *(f"/{CONTROLLER_NODE}/{name}" for name in MONITORS))
 
@@ -402,7 +179,7 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
             wall0 = time.monotonic()
             spin_until(future.done, START_TIMEOUT, "the simulator to start")
             log(f"running {duration:g} s of sim time (Ctrl-C stops early and keeps the bag) ...")
-            step = load_params_file(params_file)[1]["dt_control"]
+            step = Scenario.from_params_file(params_file).sim.dt_control
             spin_until(lambda: sim_time[0] >= duration - 0.5 * step, 60.0 + 100.0 * duration,
                        f"sim time {duration:g} s")
             wall = time.monotonic() - wall0
@@ -478,7 +255,7 @@ def metrics_table(trace: Trace) -> str:
     return "\n".join(lines)
 
 
-def agreement(trace: Trace, run: "RobotRun") -> tuple[float, float, int]:
+def agreement(trace: Trace, run: RobotRun) -> tuple[float, float, int]:
     """(max |Δq|, max |Δτ|, samples compared) between the recording and an offline run."""
     index = {round(t * 1e9): i for i, t in enumerate(run.t)}
     pairs = [(k, index[round(t * 1e9)]) for k, t in enumerate(trace.t) if round(t * 1e9) in index]
@@ -490,10 +267,6 @@ def agreement(trace: Trace, run: "RobotRun") -> tuple[float, float, int]:
 
 def _default_out(scenario: str) -> Path:
     return Path("out") / "demo" / f"{scenario}_{time.strftime('%Y%m%d-%H%M%S')}"
-
-
-def _scenarios() -> list[str]:
-    return sorted(p.stem for p in PARAMS_DIR.glob("*.yaml"))
 
 
 def counts_summary(result: DemoResult) -> str:
@@ -514,7 +287,8 @@ def counts_summary(result: DemoResult) -> str:
     return "\n".join(lines)
 
 
-def _main(args: argparse.Namespace) -> int:
+def main(args: argparse.Namespace) -> int:
+    """The ``ptsmc demo`` command."""
     out = Path(args.out) if args.out else _default_out(args.scenario)
     bag = out / "bag"
     if bag.exists():
@@ -541,7 +315,8 @@ def _main(args: argparse.Namespace) -> int:
         print("\n".join(f"  {k}: {v}" for k, v in M.DEFINITIONS.items()))
         print("  (here the sums run over the recorded control steps, not the offline reproductions' 1e-4 s log step)")
     if trace is not None and not stop_event.is_set():
-        dq, dtau, n = agreement(trace, offline_run(PARAMS_DIR / f"{args.scenario}.yaml", args.duration))
+        offline = Scenario.from_params_file(PARAMS_DIR / f"{args.scenario}.yaml").simulate(args.duration)
+        dq, dtau, n = agreement(trace, offline)
         print(f"\nlockstep vs offline simulate_robot (same steps, {n} samples): max |dq| = {dq:.3g}, "
               f"max |dtau| = {dtau:.3g}\n(the nodes' time is whole-nanosecond stamps, the offline one k*dt: 1-ulp "
               "time differences, amplified where the torque chatters)")
@@ -562,18 +337,3 @@ def _main(args: argparse.Namespace) -> int:
         sys.stderr.flush()
         os._exit(0 if complete else 1)
     return 0 if complete else 1
-
-
-def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the ``demo`` command."""
-    parser = subparsers.add_parser(
-        "demo", help="Run the closed loop over ROS 2 (lockstep), record a bag, print metrics, plot",
-        description=__doc__.splitlines()[0],
-        epilog="Ctrl-C (SIGINT) or SIGTERM stops the run early: the nodes are stopped, the bag is closed "
-               "complete and the per-topic message counts are printed.")
-    parser.add_argument("--scenario", default="example4", choices=_scenarios(),
-                        help="params/<scenario>.yaml (default: %(default)s)")
-    parser.add_argument("--duration", type=float, default=5.0, metavar="S",
-                        help="sim seconds to run (default: %(default)s)")
-    parser.add_argument("--out", metavar="DIR", help="output directory (default: out/demo/<scenario>_<time>)")
-    parser.set_defaults(func=_main)

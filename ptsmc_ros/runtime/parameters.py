@@ -25,21 +25,21 @@ value, and an array parameter that is "not set" reads as ``()``.
 """
 from __future__ import annotations
 
-import dataclasses
 import difflib
 import math
+from collections.abc import Callable, Mapping
 from types import MappingProxyType
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
-import yaml
-from rcl_interfaces.msg import (
-    FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ptsmc_core.robots import ROBOT_NAMES, RobotModel, RobotSpec, build_robot
-from ptsmc_core.schema import NONNEGATIVE, Field, Interval, Rule, Schema
+from ptsmc_core.scenario import ConfigError, plain_value
+from ptsmc_core.schema import Field, Rule, Schema
+
+__all__ = ["ConfigError", "SchemaParameters", "descriptor", "from_ros", "to_ros"]
 
 ROS_TYPES = {
     "double": Parameter.Type.DOUBLE,
@@ -49,10 +49,6 @@ ROS_TYPES = {
     "double_array": Parameter.Type.DOUBLE_ARRAY,
     "string_array": Parameter.Type.STRING_ARRAY,
 }
-
-
-class ConfigError(ValueError):
-    """An invalid startup configuration; the message is one line naming parameter, value, rule."""
 
 
 def rules_of(schema: Schema, name: str) -> list[Rule]:
@@ -102,10 +98,8 @@ def descriptor(schema: Schema, f: Field) -> ParameterDescriptor:
     return d
 
 
-def to_ros(f: Field, value: Any) -> Any:
-    """A schema value as an rclpy parameter value (coerced; tuples become lists)."""
-    value = f.coerce(value)
-    return list(value) if f.kind.endswith("_array") else value
+#: A schema value as an rclpy parameter value (coerced; tuples become lists).
+to_ros = plain_value
 
 
 def from_ros(f: Field, param: Parameter) -> Any:
@@ -227,107 +221,3 @@ class SchemaParameters:
             return
         self._values = MappingProxyType({**self._values, **changed})
         self.version += 1
-
-
-# -- params files ---------------------------------------------------------------------------
-def params_section(schema: Schema, values: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """``{name: value}`` for every field (``values`` over the defaults), validated, ROS-typed."""
-    checked = schema.validate(dict(values or {}))
-    return {f.name: to_ros(f, checked[f.name]) for f in schema}
-
-
-def _yaml_value(value: Any) -> str:
-    return yaml.safe_dump(value, default_flow_style=True, width=10_000).strip().removesuffix("\n...").strip()
-
-
-def render_params_yaml(
-    sections: Sequence[tuple[str, Schema, Mapping[str, Any]]], header: str = "",
-) -> str:
-    """A ROS 2 params file: one ``<node>: ros__parameters:`` section per (node, schema, values).
-
-    Each parameter is preceded by a comment with its description, unit and constraints; empty
-    arrays are written as comments only (the params-file parser reads ``[]`` as "not set").
-    """
-    lines = [f"# {line}".rstrip() for line in header.splitlines()]
-    for node_name, schema, values in sections:
-        section = params_section(schema, values)
-        lines += [f"{node_name}:", "  ros__parameters:"]
-        for f in schema:
-            constraints = f.constraint_text()
-            unit = f" [{f.unit}]" if f.unit else ""
-            lines.append(f"    # {f.description}{unit}" + (f"; {constraints}" if constraints else ""))
-            value = section[f.name]
-            if isinstance(value, list) and not value:
-                lines.append(f"    # {f.name}: []  (not set: the default)")
-            else:
-                lines.append(f"    {f.name}: {_yaml_value(value)}")
-        lines.append("")
-    return "\n".join(lines)
-
-
-# -- robot-model parameters (the sim's true model, the controller's nominal model) ----------
-def robot_fields(default_robot: str, what: str) -> list[Field]:
-    """Read-only fields selecting and altering a robot model (``what``: "true" / "nominal")."""
-    group = "robot"
-    return [
-        Field("robot", "string", default_robot,
-              f"{what} model: a built-in name ({', '.join(ROBOT_NAMES)}), an example-robot-data name "
-              "(ur5, panda, ...) or a .urdf path", read_only=True, group=group),
-        Field("robot_description", "string", "",
-              f"URDF XML of the {what} model; when set, used instead of robot", read_only=True, group=group),
-        Field("joints", "string_array", (),
-              "joints, in command order (the model's kinematic order; a subset locks the others at 0); "
-              "empty = all the model's joints", read_only=True, group=group),
-        Field("robot_params", "string_array", (),
-              f"overrides of a built-in robot's parameters as name=value (e.g. m2=0.8) in the {what} model",
-              read_only=True, group=group),
-        Field("robot_mass_scale", "double", 1.0, f"factor on every mass of the {what} model",
-              Interval(0.0, 1e3, lo_open=True), read_only=True, group=group),
-        Field("robot_inertia_scale", "double", 1.0,
-              f"factor on every mass and rotational inertia of the {what} model",
-              Interval(0.0, 1e3, lo_open=True), read_only=True, group=group),
-        Field("robot_armature", "double_array", (),
-              f"rotor inertia per joint of the {what} model; empty = the model's", NONNEGATIVE,
-              unit="kg m^2", read_only=True, group=group),
-    ]
-
-
-def _robot_params(entries: Sequence[str]) -> dict[str, float]:
-    params = {}
-    for entry in entries:
-        key, _, value = (part.strip() for part in entry.partition("="))
-        try:
-            params[key] = float(value) if key else float("")
-        except ValueError:
-            raise ConfigError(f"robot_params entry {entry!r} must be name=number (e.g. m2=0.8)") from None
-    return params
-
-
-def build_robot_model(values: Mapping[str, Any]) -> RobotModel:
-    """The RobotModel described by the :func:`robot_fields` values (ConfigError on failure)."""
-    spec = RobotSpec(
-        values["robot_description"] or values["robot"],
-        params=_robot_params(values["robot_params"]),
-        inertia_scale=values["robot_inertia_scale"],
-        mass_scale=values["robot_mass_scale"],
-        joints=tuple(values["joints"]) or None,
-        armature=tuple(values["robot_armature"]) or None,
-    )
-    source = "robot_description" if values["robot_description"] else f"robot = {values['robot']!r}"
-    try:
-        model = build_robot(spec)
-    except (ValueError, OSError, RuntimeError) as exc:
-        if spec.joints and _builds(dataclasses.replace(spec, joints=None, armature=None)):
-            source = f"joints = {list(spec.joints)!r}"  # the model is fine: the joint selection is not
-        raise ConfigError(f"{source}: {str(exc).splitlines()[0]}") from None
-    if model.nv == 0:
-        raise ConfigError(f"{source}: the model has no movable joints")
-    return model
-
-
-def _builds(spec: RobotSpec) -> bool:
-    try:
-        build_robot(spec)
-    except (ValueError, OSError, RuntimeError):
-        return False
-    return True

@@ -14,11 +14,12 @@ import re
 import signal
 import sys
 import threading
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Callable, Mapping, NoReturn, Sequence
+from typing import Any, NoReturn
 
-import yaml
 import rclpy
+import yaml
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
@@ -27,7 +28,7 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
-from ptsmc_ros.parameters import ConfigError
+from ptsmc_core.scenario import ConfigError
 
 
 def exit_on_config_error(node_name: str, error: Exception | str) -> NoReturn:
@@ -179,7 +180,7 @@ EXECUTOR_ENV = "PTSMC_EXECUTOR"
 
 
 def make_executor(context: rclpy.Context | None = None):
-    """The nodes' executor: rclpy's EventsExecutor (issue 6: ~35-40 % less CPU per lockstep cycle
+    """The nodes' executor: rclpy's EventsExecutor (~35-40 % less CPU per lockstep cycle
     than the SingleThreadedExecutor, which rebuilds its wait set at every wake-up), driven by
     ``spin_once`` (its ``spin()`` never runs a Python callback in rclpy 7.1.6);
     ``$PTSMC_EXECUTOR=single`` falls back to the SingleThreadedExecutor."""

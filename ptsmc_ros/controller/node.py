@@ -29,7 +29,8 @@ topic, stale commands included, ``repeated_stamps``, ``rejected``, ...).
 A monitor is built and published only while it has a subscriber (``get_subscription_count()``
 checked at every update: a publication nobody has matched reaches nobody, so an echo, a
 recorder or a test sees every message from its match on, as before). The monitor and
-/diagnostics publishers go without rclpy's default QoS-event handlers (see :func:`_NO_EVENTS`);
+/diagnostics publishers go without rclpy's default QoS-event handlers (see
+:func:`ptsmc_ros.runtime.diagnostics.no_events`);
 the command topic and the subscriptions keep them.
 
 Reference: from parameters (``reference`` = paper_exponential | sine | hold) or from
@@ -50,125 +51,32 @@ integral state of the baselines).
 """
 from __future__ import annotations
 
-import os
+import time
+from collections.abc import Sequence
+from typing import Any
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
 
-import math  # noqa: E402
-import time  # noqa: E402
-from typing import Any, Mapping, Sequence  # noqa: E402
+from ptsmc_core.references import HoldReference, Reference, SampledReference
+from ptsmc_core.robot_control.base import RefSample
+from ptsmc_core.robot_control.factory import apply_values, controller_kind
+from ptsmc_core.scenario import CONTROLLER_NODE, CONTROLLER_NODE_SCHEMA, REFERENCE_PARAMS, ControllerConfig
+from ptsmc_ros.runtime.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, Status, fmt_stamp, no_events
+from ptsmc_ros.runtime.parameters import SchemaParameters
+from ptsmc_ros.runtime.process import run_node
 
-import numpy as np  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
-from rclpy.clock import Clock, ClockType  # noqa: E402
-from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.time import Time  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
-from trajectory_msgs.msg import JointTrajectory  # noqa: E402
-
-from ptsmc_core.references import (  # noqa: E402
-    REFERENCE_KINDS, HoldReference, Reference, SampledReference, make_reference)
-from ptsmc_core.robot_control.base import RefSample  # noqa: E402
-from ptsmc_core.robot_control.factory import apply_values, controller_kind, make_controller  # noqa: E402
-from ptsmc_core.robot_control.schema import ROBOT_CONTROL_SCHEMA  # noqa: E402
-from ptsmc_core.schema import NONNEGATIVE, POSITIVE, Field, Schema  # noqa: E402
-from ptsmc_ros.parameters import (  # noqa: E402
-    ConfigError, SchemaParameters, build_robot_model, robot_fields)
-from ptsmc_ros.process import run_node  # noqa: E402
-
-NODE_NAME = "ptsmc_controller"
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: Monitoring and command topics: reliable with a deep history (recorders lose nothing).
 OUTPUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 MONITORS = ("reference", "error", "sliding_surface", "adaptive_gain", "switching_gain", "command")
-
-
-def _NO_EVENTS() -> PublisherEventCallbacks:
-    """No QoS-event handlers (rclpy's default: an "incompatible QoS" and an "incompatible type"
-    warning, two waitables that the executor re-adds to its wait set at every wake-up). For
-    output-only topics: a subscriber asking for incompatible QoS still gets its own warning."""
-    return PublisherEventCallbacks(use_default_callbacks=False)
-
-
-_REF = "reference"
-REFERENCE_FIELDS = [
-    Field("reference", "string", "paper_exponential",
-          "reference when no ~/joint_trajectory is active: paper_exponential (Examples 3-5), sine "
-          "(Example 6 by default), hold", choices=REFERENCE_KINDS, group=_REF),
-    Field("exponential_offset", "double_array", (1.25, 1.25),
-          "paper_exponential: q_d,i = offset_i + sum_j coeffs_ij exp(-rates_j t); offset per joint",
-          unit="rad or m", group=_REF),
-    Field("exponential_coeffs", "double_array", (-1.4, 0.35, 1.0, -0.25),
-          "paper_exponential: coefficients c_ij, row-major (joint i, rate j)", unit="rad or m", group=_REF),
-    Field("exponential_rates", "double_array", (1.0, 4.0), "paper_exponential: decay rates", unit="1/s",
-          group=_REF),
-    Field("sine_amplitude", "double_array", (1.4, 1.4, 1.0),
-          "sine: q_d = offset + amplitude sin(omega t + phase); one value per joint or one for all",
-          unit="rad or m", group=_REF),
-    Field("sine_omega", "double_array", (2.0,), "sine: angular frequency per joint or one for all",
-          unit="rad/s", group=_REF),
-    Field("sine_phase", "double_array", (0.0, math.pi / 2, 0.0), "sine: phase per joint or one for all",
-          unit="rad", group=_REF),
-    Field("sine_offset", "double_array", (0.0,), "sine: offset per joint or one for all", unit="rad or m",
-          group=_REF),
-    Field("hold_position", "double_array", (), "hold: q_d per joint; empty = the first measured position",
-          unit="rad or m", group=_REF),
-]
-REFERENCE_PARAMS = tuple(f.name for f in REFERENCE_FIELDS)
-STALE_OUTPUTS = ("zero", "hold", "gravity")
-TIME_JUMP_POLICIES = ("reset", "keep")
-
-CONTROLLER_NODE_SCHEMA = (
-    Schema.of(robot_fields("two_link_nominal", "nominal")) + ROBOT_CONTROL_SCHEMA
-    + Schema.of([
-        *REFERENCE_FIELDS,
-        Field("state_timeout", "double", 0.5,
-              "wall time without a new valid joint state after which the stale_output command is sent "
-              "(0 = off)", NONNEGATIVE, unit="s", group="timing"),
-        Field("stale_output", "string", "zero",
-              "command while the joint state is stale: zero effort, hold (the last command) or gravity "
-              "(nominal G0(q) at the last position), clamped to effort_limit", choices=STALE_OUTPUTS,
-              group="timing"),
-        Field("stale_period", "double", 0.0,
-              "wall period at which the stale_output command is re-sent while stale (0 = sent once)",
-              NONNEGATIVE, unit="s", group="timing"),
-        Field("max_time_jump", "double", 0.5,
-              "a state stamp more than this after the previous one is a time jump (as is any step "
-              "backwards)", POSITIVE, unit="s", group="timing"),
-        Field("on_time_jump", "string", "reset",
-              "policy on a time jump: reset (integrators and adaptive estimates back to their initial "
-              "values) or keep (estimates kept; a step backwards still restarts the reference)",
-              choices=TIME_JUMP_POLICIES, group="timing"),
-    ])
-)
-
-
-def parameter_reference(v: Mapping[str, Any], n: int, q_now: np.ndarray | None) -> Reference:
-    """The reference selected by the parameters, for ``n`` joints (ValueError naming parameters)."""
-    kind = v["reference"]
-    if kind == "paper_exponential":
-        offset, rates = v["exponential_offset"], v["exponential_rates"]
-        coeffs = np.asarray(v["exponential_coeffs"], dtype=float)
-        if coeffs.size != len(offset) * len(rates):
-            raise ValueError(f"exponential_coeffs has {coeffs.size} elements, must have len(exponential_offset) "
-                             f"* len(exponential_rates) = {len(offset) * len(rates)}")
-        ref = make_reference(kind, offset=offset, coeffs=coeffs.reshape(len(offset), len(rates)), rates=rates)
-    elif kind == "sine":
-        ref = make_reference(kind, amplitude=v["sine_amplitude"], omega=v["sine_omega"],
-                             phase=v["sine_phase"], offset=v["sine_offset"])
-    else:
-        position = v["hold_position"] or (q_now if q_now is not None else np.zeros(n))
-        ref = make_reference(kind, q=position)
-    size = np.atleast_1d(ref(0.0).q).size
-    if size != n:
-        names = [name for name in REFERENCE_PARAMS if name.startswith(kind.split("_")[-1])]
-        raise ValueError(f"reference = {kind!r} gives {size} joint values, must give one per joint ({n}): "
-                         f"set {', '.join(names)}")
-    return ref
 
 
 def _seconds(duration: Any) -> float:
@@ -179,16 +87,14 @@ class PTSMCControllerNode(Node):
     """Parameters → core controller and reference; joint states → ``controller.update``."""
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        self.params = SchemaParameters(self, CONTROLLER_NODE_SCHEMA, check=self._check)
+        super().__init__(CONTROLLER_NODE)
+        self.params = SchemaParameters(self, CONTROLLER_NODE_SCHEMA, check=lambda v: self.config.check(v))
         v = self.params.values
-        self.nominal = build_robot_model(v)
+        self.config = ControllerConfig.from_values(v)
+        self.nominal = self.config.nominal
         self.joints = list(self.nominal.joint_names)
         self.n = self.nominal.nv
-        reason = self._check(v)
-        if reason:
-            raise ConfigError(reason)
-        self.controller = make_controller(v["controller"], self.nominal, v)
+        self.controller = self.config.controller()
         self._applied = self.params.version
         self._ref_values = {k: v[k] for k in REFERENCE_PARAMS}
         self._param_ref: Reference | None = None  # built at the first state (hold needs q)
@@ -210,46 +116,35 @@ class PTSMCControllerNode(Node):
 
         self._cmd_pub = self.create_publisher(Float64MultiArray, "/effort_controller/commands", OUTPUT_QOS)
         self._cmd_msg = Float64MultiArray()  # reused: publish() serializes at the call
-        self._monitors = {name: self.create_publisher(JointState, f"~/{name}", OUTPUT_QOS, event_callbacks=_NO_EVENTS())
+        self._monitors = {name: self.create_publisher(JointState, f"~/{name}", OUTPUT_QOS, event_callbacks=no_events())
                           for name in MONITORS}
         self._monitor_msgs = {name: JointState(name=self.joints) for name in MONITORS}
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=_NO_EVENTS())
         self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
         self.create_subscription(JointTrajectory, "~/joint_trajectory", self._on_trajectory, STATE_QOS)
         self.create_service(Trigger, "~/reset_adaptation", self._on_reset_adaptation)
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
-        self.create_timer(0.05, self._check_stale, clock=steady)
+        DiagnosticsPublisher(self, "control loop", self.nominal.name, self._diagnostics)
+        self.create_timer(0.05, self._check_stale, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"{self.controller.label} on {self.nominal.label}: joints {self.joints}, reference {v['reference']}")
 
     # -- parameters ---------------------------------------------------------------------------
-    def _check(self, v: Mapping[str, Any]) -> str | None:
-        """Can the controller and the reference be built from this candidate set?"""
-        try:
-            make_controller(v["controller"], self.nominal, v)
-            parameter_reference(v, self.n, None)
-        except ValueError as exc:
-            return str(exc)
-        return None
-
     def _refresh(self, q: np.ndarray) -> None:
         """Apply the parameter snapshot if it changed (at the start of an update)."""
         if self.params.version == self._applied:
             if self._param_ref is None:
-                self._param_ref = parameter_reference(self.params.values, self.n, q)
+                self._param_ref = self.config.reference(q, self.params.values)
             return
         self._applied = self.params.version
         v = self.params.values
         if controller_kind(self.controller.name) != v["controller"]:
-            self.controller = make_controller(v["controller"], self.nominal, v)
+            self.controller = self.config.controller(v)
             self.get_logger().info(f"switched to {self.controller.label}")
         else:
             apply_values(self.controller, v)
         ref_values = {k: v[k] for k in REFERENCE_PARAMS}
         if ref_values != self._ref_values or self._param_ref is None:
             self._ref_values = ref_values
-            self._param_ref = parameter_reference(v, self.n, q)
+            self._param_ref = self.config.reference(q, v)
             self._trajectory = None
 
     # -- the update ---------------------------------------------------------------------------
@@ -463,40 +358,34 @@ class PTSMCControllerNode(Node):
         self._stats["stale_commands"] += 1
         self._publish_command(self._stale_command(), "stale output")
 
-    def _publish_diagnostics(self) -> None:
+    def _diagnostics(self) -> Status:
         now = time.monotonic()
         mark_t, mark_n = self._rate_mark
         self._rate = (self._stats["updates"] - mark_n) / max(now - mark_t, 1e-9)
         self._rate_mark = (now, self._stats["updates"])
-        status = DiagnosticStatus(name=f"{self.get_name()}: control loop", hardware_id=self.nominal.name)
         if self._t_last is None:
-            status.level, status.message = DiagnosticStatus.WARN, "no joint state received yet"
+            level, message = WARN, "no joint state received yet"
         elif self._stale:
             age = now - self._rx_last
-            status.level, status.message = (
-                DiagnosticStatus.ERROR, f"joint state stale ({age:.1f} s): {self.params['stale_output']} output sent")
+            level, message = ERROR, f"joint state stale ({age:.1f} s): {self.params['stale_output']} output sent"
         elif self.controller.last is not None and self.controller.last.saturated:
-            status.level, status.message = DiagnosticStatus.WARN, "saturation active (effort clamp or numerical cap)"
+            level, message = WARN, "saturation active (effort clamp or numerical cap)"
         else:
-            status.level, status.message = DiagnosticStatus.OK, "running"
-        values = {
+            level, message = OK, "running"
+        return Status(level, message, {
             "controller": self.controller.label,
             "reference": "~/joint_trajectory" if self._trajectory is not None else self.params["reference"],
-            "last stamp [s]": f"{self._t_last}",
+            "last stamp [s]": fmt_stamp(self._t_last),
             "update rate [1/s wall]": f"{self._rate:.1f}",
-            **{k: str(v) for k, v in self._stats.items()},
+            **self._stats,
             "last reject reason": self._reject_reason,
             "last time jump": self._jump_last,
-        }
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(array)
+        })
 
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ptsmc_controller``."""
-    run_node(NODE_NAME, PTSMCControllerNode, args)
+    run_node(CONTROLLER_NODE, PTSMCControllerNode, args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,167 @@
+"""Parameter values -> core objects: what each node runs, and the offline run of the same scenario.
+
+:class:`ControllerConfig` (the controller node's values and nominal model) builds the controller
+and the reference; :class:`SimConfig` (the simulator's values and true model) builds the initial
+state, the disturbance, the effort limit and the plant stepper; :class:`Scenario` pairs them and
+runs the closed loop offline with the nodes' step sizes. Both nodes, the demo, the tools and the
+tests go through these classes, so a value means the same thing everywhere.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..disturbances import Disturbance
+from ..references import Reference
+from ..robot_control.base import RobotController
+from ..robot_control.factory import make_controller
+from ..robot_control.schema import per_joint
+from ..robots import RobotModel
+from ..sim.loop import simulate_robot
+from ..sim.plant import PlantStepper
+from ..sim.run import RobotRun
+from .disturbance import make_sim_disturbance
+from .reference import reference_from_values
+from .robot import ConfigError, build_robot_model
+from .schemas import CONTROLLER_NODE_SCHEMA, SIM_SCHEMA, n_sub
+
+
+def _from_values(cls, schema, values: Mapping[str, Any], model: RobotModel | None):
+    """``cls(validated values, model)``, the model built from the values unless given; the
+    config's own :meth:`check` must pass too (ConfigError naming what is wrong)."""
+    try:
+        v = schema.validate(dict(values))
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    config = cls(v, build_robot_model(v) if model is None else model)
+    reason = config.check(v)
+    if reason:
+        raise ConfigError(reason)
+    return config
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """The controller node's values (``CONTROLLER_NODE_SCHEMA``, validated) and its nominal model."""
+
+    values: Mapping[str, Any]
+    nominal: RobotModel
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any], nominal: RobotModel | None = None) -> ControllerConfig:
+        """Validate ``values`` (missing ones take the defaults) and build the nominal model
+        (unless given); ConfigError names what is wrong."""
+        return _from_values(cls, CONTROLLER_NODE_SCHEMA, values, nominal)
+
+    @property
+    def n(self) -> int:
+        return self.nominal.nv
+
+    def check(self, candidate: Mapping[str, Any]) -> str | None:
+        """Why the controller or the reference cannot be built from ``candidate`` on this model."""
+        try:
+            make_controller(candidate["controller"], self.nominal, candidate)
+            reference_from_values(candidate, self.n, None)
+        except ValueError as exc:
+            return str(exc)
+        return None
+
+    def controller(self, values: Mapping[str, Any] | None = None) -> RobotController:
+        """The controller selected by ``values`` (default: this config's)."""
+        v = self.values if values is None else values
+        return make_controller(v["controller"], self.nominal, v)
+
+    def reference(self, q_now: np.ndarray | None, values: Mapping[str, Any] | None = None) -> Reference:
+        """The parameter reference (``q_now``: the measured position, for ``hold``)."""
+        return reference_from_values(self.values if values is None else values, self.n, q_now)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """The simulator's values (``SIM_SCHEMA``, validated) and its true model."""
+
+    values: Mapping[str, Any]
+    plant: RobotModel
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any], plant: RobotModel | None = None) -> SimConfig:
+        """As :meth:`ControllerConfig.from_values`, for the true model."""
+        return _from_values(cls, SIM_SCHEMA, values, plant)
+
+    @property
+    def n(self) -> int:
+        return self.plant.nv
+
+    def check(self, candidate: Mapping[str, Any]) -> str | None:
+        """Why ``candidate`` does not fit this model (lengths, the disturbance terms)."""
+        for name in ("q0", "dq0"):
+            if candidate[name] and len(candidate[name]) != self.n:
+                return (f"{name} has {len(candidate[name])} elements, must have one per joint "
+                        f"({self.n}: {self.plant.joint_names})")
+        try:
+            self.effort_limit(candidate)
+            make_sim_disturbance(candidate["disturbance"], self.n)
+        except ValueError as exc:
+            return str(exc)
+        return None
+
+    def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q0, dq0): the parameters, else the model's home configuration at rest."""
+        v = self.values
+        return (np.array(v["q0"] or self.plant.home, dtype=float),
+                np.array(v["dq0"] or np.zeros(self.n), dtype=float))
+
+    def disturbance(self, values: Mapping[str, Any] | None = None) -> Disturbance:
+        return make_sim_disturbance((self.values if values is None else values)["disturbance"], self.n)
+
+    def effort_limit(self, values: Mapping[str, Any] | None = None) -> np.ndarray:
+        """The applied-torque clamp per joint: the parameter, else the model's limits (inf = none)."""
+        limit = (self.values if values is None else values)["effort_limit"]
+        return per_joint("effort_limit", limit or self.plant.effort_limit, self.n, positive=True)
+
+    @property
+    def dt_control(self) -> float:
+        return self.values["dt_control"]
+
+    @property
+    def n_sub(self) -> int:
+        return n_sub(self.values)
+
+    def stepper(self, disturbance: Disturbance | None = None) -> PlantStepper:
+        """The plant stepper at the initial state (``disturbance`` default: the parameter's)."""
+        return PlantStepper(self.plant, *self.initial_state(), dt=self.dt_control, n_sub=self.n_sub,
+                            disturbance=self.disturbance() if disturbance is None else disturbance,
+                            effort_limit=self.effort_limit())
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A controller and a simulator configuration: what the two nodes run together."""
+
+    controller: ControllerConfig
+    sim: SimConfig
+
+    @classmethod
+    def from_values(cls, controller_values: Mapping[str, Any], sim_values: Mapping[str, Any]) -> Scenario:
+        return cls(ControllerConfig.from_values(controller_values), SimConfig.from_values(sim_values))
+
+    @classmethod
+    def from_params_file(cls, path: str | Path) -> Scenario:
+        """The scenario of a params file with both nodes' sections."""
+        from .files import load_params_file
+
+        return cls.from_values(*load_params_file(path))
+
+    def simulate(self, duration: float, **options: Any) -> RobotRun:
+        """:func:`~ptsmc_core.sim.loop.simulate_robot` with the nodes' step sizes and objects
+        (``options`` go to simulate_robot)."""
+        sim = self.sim
+        q0, dq0 = sim.initial_state()
+        return simulate_robot(
+            sim.plant, self.controller.controller(), self.controller.reference(q0), q0, dq0, duration,
+            disturbance=sim.disturbance(), dt_control=sim.dt_control, dt_plant=sim.values["dt_plant"],
+            effort_limit=sim.effort_limit(), **options)

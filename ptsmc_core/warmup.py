@@ -1,0 +1,34 @@
+"""Compile (or load from numba's cache) every kernel before a node or a test needs it."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .paper import EXAMPLE3_PARAMS
+from .references import ExponentialReference
+from .robot_control.factory import make_controller
+from .robots import RobotSpec, robot_pair
+from .sim.compiled_plant import sine_values
+from .sim.plant import PlantStepper
+
+
+def warm_up() -> float:
+    """Compile (or load from the cache) every kernel; returns the seconds it took.
+
+    The first run after installing or editing a kernel's module compiles (~10 s); later
+    processes load the cache in well under a second. ``make test``/``make demo`` call this
+    first so that no node compiles in the middle of its start-up.
+    """
+    t0 = time.perf_counter()
+    plant, nominal = robot_pair(RobotSpec("two_link"), RobotSpec("two_link_nominal"))
+    for kind in ("ptsmc", "adaptive"):  # their constructors compile their kernels
+        make_controller(kind, nominal, dict(EXAMPLE3_PARAMS))
+    PlantStepper(plant, [0.0, 0.0])  # compiles the plant's ABA/RK4
+    ExponentialReference()(0.0)
+    sine_values(np.zeros((1, 4, 2)), np.zeros(1))
+    return time.perf_counter() - t0
+
+
+if __name__ == "__main__":
+    print(f"numba kernels ready in {warm_up():.1f} s")

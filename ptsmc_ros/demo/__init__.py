@@ -1,0 +1,31 @@
+"""``ptsmc demo``: the closed loop over ROS 2, recorded (``bag``), supervised (``supervise``), reported (``demo``).
+
+Only the command-line registration lives here: the other ``ptsmc`` verbs import this package to
+list ``demo`` and must start quickly, so the demo itself is imported when it runs.
+"""
+from __future__ import annotations
+
+import argparse
+
+from ptsmc_core.scenario import PARAMS_DIR
+
+
+def _main(args: argparse.Namespace) -> int:
+    from ptsmc_ros.demo.demo import main
+
+    return main(args)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``demo`` command."""
+    parser = subparsers.add_parser(
+        "demo", help="Run the closed loop over ROS 2 (lockstep), record a bag, print metrics, plot",
+        description="The closed loop over ROS 2, recorded, measured and plotted.",
+        epilog="Ctrl-C (SIGINT) or SIGTERM stops the run early: the nodes are stopped, the bag is closed "
+               "complete and the per-topic message counts are printed.")
+    parser.add_argument("--scenario", default="example4", choices=sorted(p.stem for p in PARAMS_DIR.glob("*.yaml")),
+                        help="params/<scenario>.yaml (default: %(default)s)")
+    parser.add_argument("--duration", type=float, default=5.0, metavar="S",
+                        help="sim seconds to run (default: %(default)s)")
+    parser.add_argument("--out", metavar="DIR", help="output directory (default: out/demo/<scenario>_<time>)")
+    parser.set_defaults(func=_main)

@@ -1,0 +1,82 @@
+"""Node processes under supervision: start through their entry points, stop in order, read their counts."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Mapping
+from pathlib import Path
+
+#: Wall time for the nodes to exit after SIGINT before they are killed.
+STOP_TIMEOUT = 10.0
+
+
+def node_command(executable: str, params_file: Path, *overrides: str) -> list[str]:
+    """``<venv>/bin/<executable> --ros-args --params-file <file> [-p name:=value ...]``."""
+    extra = [arg for o in overrides for arg in ("-p", o)]
+    return [str(Path(sys.executable).parent / executable), "--ros-args", "--params-file", str(params_file), *extra]
+
+
+#: Fast DDS repairs a sample a slow reader missed (e.g. a full shared-memory queue) when the
+#: writer's next heartbeat arrives: every 3 s by default, longer than the recorder's drain after
+#: an interrupt. The demo's nodes send one every 50 ms (a writer-side time, not a ROS QoS).
+FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <data_writer profile_name="ptsmc_demo_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
+</profiles>
+"""
+
+
+def fastdds_env(out: Path) -> dict[str, str]:
+    """Environment for the nodes: the profile above, unless the user gave one."""
+    if os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE"):
+        return {}
+    path = out / "fastdds_profile.xml"
+    path.write_text(FASTDDS_PROFILE)
+    return {"FASTRTPS_DEFAULT_PROFILES_FILE": str(path)}
+
+
+def interrupt_all(processes: Mapping[str, subprocess.Popen]) -> None:
+    """SIGINT every process still running."""
+    for proc in processes.values():
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+
+
+def stop(processes: Mapping[str, subprocess.Popen], timeout: float = STOP_TIMEOUT) -> dict[str, int]:
+    """SIGINT every process (again every 0.5 s: a supervised node needs two), wait, kill what is
+    left after ``timeout``; exit statuses by name."""
+    deadline = time.monotonic() + timeout
+    while any(proc.poll() is None for proc in processes.values()) and time.monotonic() < deadline:
+        interrupt_all(processes)
+        for proc in processes.values():
+            try:
+                proc.wait(timeout=min(0.5, max(deadline - time.monotonic(), 0.01)))
+            except subprocess.TimeoutExpired:
+                pass
+    codes = {}
+    for name, proc in processes.items():
+        if proc.poll() is None:
+            proc.kill()
+        codes[name] = proc.wait()
+    return codes
+
+
+def read_published(paths: Mapping[str, Path]) -> dict[str, int]:
+    """Messages published per topic, summed over the nodes' ``$PTSMC_PUBLISH_COUNTS`` files."""
+    total: dict[str, int] = {}
+    for path in paths.values():
+        try:
+            counts = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue  # the node did not exit cleanly: its counts are unknown
+        for topic, n in counts.items():
+            total[topic] = total.get(topic, 0) + int(n)
+    return total

@@ -1,0 +1,1 @@
+"""What both node processes share: schema-driven parameters, the process life cycle, diagnostics."""
