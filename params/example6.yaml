@@ -65,7 +65,7 @@ ptsmc_controller:
     sqrt_sa_min: 1.0e-06
     # leakage rate pulling the estimates back to their initial values (0 = the paper's laws) [1/s]; >= 0
     leakage: 0.0
-    # projection bound on every estimate (inf = off, the paper's laws); > 0
+    # projection bound on every estimate; > 0; inf = no projection (the paper's laws)
     b_hat_max: .inf
     # NFTSMC exponent on e (Gamma1), > nftsmc_gamma2; > 1
     nftsmc_gamma1: 5.0
@@ -121,9 +121,9 @@ ptsmc_controller:
     sopsmc_q1: 0.3
     # SOPSMC: power q2 of Phi(sigma), 0 < q2 < 1; (0, 1)
     sopsmc_q2: 0.5
-    # clamp abs(tau_i) to this (N m or N); empty = the nominal model's limits (inf = none); > 0
+    # clamp abs(tau_i) to this (N m or N); one value for all joints or one per joint; empty = the nominal model's limits; > 0; inf = no limit
     # effort_limit: []  (not set: the default)
-    # reference when no ~/joint_trajectory is active: paper_exponential (Examples 3-5), sine (Example 6 by default), hold; one of `paper_exponential`, `sine`, `hold`
+    # reference when no ~/joint_trajectory is active: hold (the default: stay where the arm is), paper_exponential (Examples 3-5), sine; one of `paper_exponential`, `sine`, `hold`
     reference: sine
     # paper_exponential: q_d,i = offset_i + sum_j coeffs_ij exp(-rates_j t); offset per joint [rad or m]
     exponential_offset: [1.25, 1.25]
@@ -137,7 +137,7 @@ ptsmc_controller:
     sine_omega: [2.0]
     # sine: phase per joint or one for all [rad]
     sine_phase: [0.0, 1.5707963267948966, 0.0]
-    # sine: offset per joint or one for all [rad or m]
+    # sine: offset per joint or one for all; empty = the first measured position [rad or m]
     sine_offset: [0.0]
     # hold: q_d per joint; empty = the first measured position [rad or m]
     # hold_position: []  (not set: the default)
@@ -178,7 +178,7 @@ sim_robot:
     dt_plant: 0.0001
     # control period: a state is published and a command applied every dt_control (a whole number of dt_plant steps, torque held in between) [s]; [1e-06, 1]; read-only
     dt_control: 0.001
-    # realtime mode: sim seconds per wall second; (0, 1000]
+    # realtime mode: sim seconds per wall second; [0.001, 1000]
     real_time_factor: 1.0
     # lockstep: wall time to wait for the command of a published state before publishing it again; realtime: a command older than this (wall time) is replaced by zero effort; 0 = off [s]; >= 0
     command_timeout: 1.0
@@ -186,7 +186,7 @@ sim_robot:
     duration: 0.0
     # start paused (resume with the ~/pause service); read-only
     start_paused: false
-    # clamp on the applied torque per joint (one value = all joints; .inf = none); empty = the model's limits [N m or N]; > 0
+    # clamp on the applied torque per joint (one value = all joints); empty = the model's limits [N m or N]; > 0; inf = no limit
     # effort_limit: []  (not set: the default)
     # external torque terms, summed: none, example3, example5, example6, or 'kind: {options}' with kind in sine, step, ramp, noise (+ t_start, duration); empty = none
     disturbance: [example6]

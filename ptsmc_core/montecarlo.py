@@ -42,7 +42,7 @@ import numpy as np
 
 from . import metrics as M
 from .disturbances import example3_disturbance
-from .paper import CONTROLLERS, EXAMPLE3_PARAMS, Q0_TWO_LINK
+from .paper import CONTROLLERS, EXAMPLE3_PARAMS, NO_EFFORT_LIMIT, Q0_TWO_LINK
 from .references import ExponentialReference
 from .robot_control.factory import make_controller
 from .robots import TWO_LINK_TRUE, RobotSpec, build_robot
@@ -121,7 +121,7 @@ def run_case(case: MonteCarloCase) -> dict[str, Any]:
     plant = build_robot(RobotSpec("two_link", params=dict(case.plant_params)))
     nominal = build_robot("two_link_nominal")
     kind, values = CONTROLLERS[case.controller]
-    controller = make_controller(kind, nominal, values)
+    controller = make_controller(kind, nominal, {**values, **NO_EFFORT_LIMIT})  # the paper's set-up
     t0 = time.perf_counter()
     run = simulate_robot(
         plant, controller, ExponentialReference(), case.q0, case.dq0, case.t_end,

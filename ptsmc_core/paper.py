@@ -7,13 +7,15 @@ schema's (and the ROS controller node's) parameter names.
 """
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from .params import EXAMPLE1_PARAMS, EXAMPLE3_PARAMS
 
 __all__ = [
-    "CONTROLLERS", "DT", "EXAMPLE1_PARAMS", "EXAMPLE3_GAINS", "EXAMPLE3_PARAMS", "EXAMPLE4_GAINS",
-    "EXAMPLE6_NOMINAL_MASS_SCALE", "Q0_RRP", "Q0_TWO_LINK", "TABLE1", "T_END",
+    "CONTROLLERS", "DT", "EXAMPLE1_PARAMS", "EXAMPLE3_GAINS", "EXAMPLE3_PARAMS", "EXAMPLE3_REFERENCE",
+    "EXAMPLE4_GAINS", "EXAMPLE6_NOMINAL_MASS_SCALE", "EXAMPLE6_REFERENCE", "NO_EFFORT_LIMIT", "Q0_RRP",
+    "Q0_TWO_LINK", "TABLE1", "T_END",
 ]
 
 #: Control, plant (RK4) and log step of the reproductions [s] (the Example 3 disturbance has a 100 Hz term).
@@ -41,6 +43,13 @@ TABLE1: dict[str, dict[str, float]] = {
     "sopsmc": dict(sopsmc_k=0.0, sopsmc_Tc0=0.5, sopsmc_Tc1=1.0, sopsmc_Tc2=1.0, sopsmc_m0=1.0, sopsmc_m1=1.0,
                    sopsmc_m2=1.0, sopsmc_q0=0.5, sopsmc_q1=0.3, sopsmc_q2=0.5),
 }
+#: Example 6's reference q_d = (1.4 sin 2t, 1.4 cos 2t, sin 2t) as the controller node's parameters.
+EXAMPLE6_REFERENCE: dict[str, Any] = dict(reference="sine", sine_amplitude=(1.4, 1.4, 1.0), sine_omega=(2.0,),
+                                          sine_phase=(0.0, math.pi / 2, 0.0), sine_offset=(0.0,))
+#: Examples 3-5's reference (the node's default reference is hold).
+EXAMPLE3_REFERENCE: dict[str, Any] = dict(reference="paper_exponential")
+#: The paper's runs have no actuator limit: the reproductions override the models' default ratings.
+NO_EFFORT_LIMIT: dict[str, Any] = {"effort_limit": (math.inf,)}
 #: The comparison's controllers: result key -> (controller kind, schema values).
 CONTROLLERS: dict[str, tuple[str, dict[str, Any]]] = {
     "proposed": ("ptsmc", {**EXAMPLE3_PARAMS, **EXAMPLE3_GAINS}),

@@ -76,7 +76,9 @@ class Field:
 
     ``interval`` applies to a double/integer, or to every element of an array.
     ``length`` names another field whose array length this array must match
-    (e.g. ``"joints"``), or is an int for a fixed length.
+    (e.g. ``"joints"``), or is an int for a fixed length. Doubles (and double-array
+    elements) must be finite unless ``inf_means`` documents what +inf means (e.g. "no
+    limit"); NaN is never accepted.
     """
 
     name: str
@@ -89,6 +91,7 @@ class Field:
     unit: str = ""
     length: str | int | None = None
     group: str = ""
+    inf_means: str = ""
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -128,17 +131,29 @@ class Field:
             raise bad
         return tuple(items)
 
+    def _number_error(self, label: str, v: float) -> str | None:
+        if math.isnan(v):
+            return f"{label} = nan is not a number"
+        if math.isinf(v) and not (self.inf_means and v > 0.0):
+            allowed = f" (only +inf, meaning {self.inf_means})" if self.inf_means else ""
+            return f"{label} = {_fmt(v)} must be finite{allowed}"
+        if self.interval is not None and not self.interval.contains(v):
+            return f"{label} = {_fmt(v)} {self.interval.describe()}"
+        return None
+
     def check(self, value: Any) -> str | None:
         """Return a reason string if the (coerced) value violates this field."""
-        if self.kind in ("double", "integer"):
-            if self.kind == "double" and math.isnan(value):
-                return f"{self.name} = nan is not a number"
-            if self.interval is not None and not self.interval.contains(value):
-                return f"{self.name} = {_fmt(value)} {self.interval.describe()}"
-        if self.kind == "double_array" and self.interval is not None:
+        if self.kind == "double":
+            err = self._number_error(self.name, value)
+            if err:
+                return err
+        if self.kind == "integer" and self.interval is not None and not self.interval.contains(value):
+            return f"{self.name} = {_fmt(value)} {self.interval.describe()}"
+        if self.kind == "double_array":
             for i, v in enumerate(value):
-                if math.isnan(v) or not self.interval.contains(v):
-                    return f"{self.name}[{i}] = {_fmt(v)} {self.interval.describe()}"
+                err = self._number_error(f"{self.name}[{i}]", v)
+                if err:
+                    return err
         if isinstance(self.length, int) and len(value) != self.length:
             return f"{self.name} has {len(value)} elements, must have {self.length}"
         if self.choices is not None:
@@ -161,6 +176,8 @@ class Field:
             parts.append(f"one per `{self.length}`")
         elif isinstance(self.length, int):
             parts.append(f"{self.length} elements")
+        if self.inf_means:
+            parts.append(f"inf = {self.inf_means}")
         if self.read_only:
             parts.append("read-only")
         return "; ".join(parts)

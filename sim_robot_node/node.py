@@ -58,6 +58,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
@@ -91,9 +93,9 @@ class SimRobot(Node):
 
     def __init__(self) -> None:
         super().__init__(SIM_NODE)
-        self.params = SchemaParameters(self, SIM_SCHEMA, check=lambda v: self.config.check(v))
+        self.params = SchemaParameters(self, SIM_SCHEMA, check=lambda v: self.config.check(v),
+                                       resolve=self._configure)
         v = self.params.values
-        self.config = SimConfig.from_values(v)
         self.robot = self.config.plant
         self.n = self.robot.nv
         self.joint_names = list(self.robot.joint_names)
@@ -145,6 +147,11 @@ class SimRobot(Node):
             f"{self.config.n_sub} RK4 steps of {v['dt_plant']:g} s" + (", paused" if self.paused else ""))
 
     # -- parameters ---------------------------------------------------------------------------
+    def _configure(self, values: Mapping[str, Any]) -> Mapping[str, Any]:
+        """The start-up values -> the config (ConfigError if invalid); what empty arrays stand for."""
+        self.config = SimConfig.from_values(values)
+        return self.config.resolved()
+
     def _refresh(self) -> None:
         """Take the current parameter snapshot if it changed (at the start of a step)."""
         if self.params.version != self._applied:

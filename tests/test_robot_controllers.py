@@ -313,7 +313,7 @@ def test_fixed_tsmc_psi_continuous_and_law(nominal_arm):
 
 def test_sopsmc_integral_state(nominal_arm):
     """ξ(0) = 0; with D = 0 (perfect model, per-update Euler) ξ stays small."""
-    ctrl = SOPSMCController(nominal_arm.copy())
+    ctrl = SOPSMCController(nominal_arm.copy(), effort_limit=math.inf)  # D = 0 needs no torque clamp
     run = simulate_robot(nominal_arm, ctrl, ExponentialReference(), Q0, None, 0.5, dt_control=1e-4)
     xi = run.signals["xi"]
     assert np.all(xi[0] == 0.0)

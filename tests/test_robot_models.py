@@ -14,6 +14,7 @@ from ptsmc_core.robots import (
     RRP_A_LABEL,
     RRP_B_LABEL,
     RRP_DEFAULT,
+    TWO_LINK_EFFORT_LIMIT,
     TWO_LINK_LABEL,
     TWO_LINK_NOMINAL,
     TWO_LINK_TRUE,
@@ -127,7 +128,7 @@ def test_two_link_metadata(two_link):
     assert two_link.label == TWO_LINK_LABEL
     assert (two_link.nq, two_link.nv) == (2, 2)
     np.testing.assert_array_equal(two_link.armature, [5.0, 5.0])
-    assert np.all(np.isinf(two_link.effort_limit))
+    np.testing.assert_array_equal(two_link.effort_limit, TWO_LINK_EFFORT_LIMIT)  # the documented rating
     assert np.all(np.isinf(two_link.position_limits[1])) and np.all(np.isneginf(two_link.position_limits[0]))
     assert "two_link" in repr(two_link)
 
@@ -202,7 +203,7 @@ def test_copy_and_with_effort_limit_are_independent(two_link):
     np.testing.assert_array_equal(two_link.armature, [5.0, 5.0])
     limited = two_link.with_effort_limit([30.0, 20.0])
     np.testing.assert_array_equal(limited.effort_limit, [30.0, 20.0])
-    assert np.all(np.isinf(two_link.effort_limit))
+    np.testing.assert_array_equal(two_link.effort_limit, TWO_LINK_EFFORT_LIMIT)
     with pytest.raises(ValueError, match="effort_limit"):
         two_link.with_effort_limit([30.0])
     with pytest.raises(ValueError, match="effort_limit"):

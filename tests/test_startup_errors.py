@@ -22,6 +22,7 @@ from typing import NamedTuple
 import pytest
 
 from ptsmc_core.scenario import PARAMS_DIR
+from ptsmc_ros.runtime.process import ERROR_LINE_MAX
 from support.ros import BIN, ENV, REPO, SIM, Probe, get, interrupt, logs, nodes, ptsmc_all
 
 pytestmark = pytest.mark.ros
@@ -38,6 +39,10 @@ FILES = {
     "wrong_type.yaml": ("ptsmc_controller:\n  ros__parameters:\n    Tc1: fast\n"
                         "sim_robot:\n  ros__parameters:\n    dt_control: fast\n"),
     "mixed_array.yaml": "sim_robot:\n  ros__parameters:\n    q0: [1, 0.5]\n",
+    "non_finite.yaml": ("ptsmc_controller:\n  ros__parameters:\n    exponential_offset: [.nan, 1.25]\n"
+                        "sim_robot:\n  ros__parameters:\n    disturbance: ['sine: {amplitude: .nan, omega: 1.0}']\n"),
+    "long_value.yaml": ("ptsmc_controller:\n  ros__parameters:\n    robot: " + "x" * 3000 + "\n"
+                        "sim_robot:\n  ros__parameters:\n    robot: " + "x" * 3000 + "\n"),
 }
 
 
@@ -88,13 +93,40 @@ CASES: dict[str, dict[str, Run]] = {
         "ptsmc_controller": Run("wrong_type.yaml", (), ("Tc1 = 'fast' must be of type double",)),
         "sim_robot_node": Run("wrong_type.yaml", (), ("dt_control = 'fast' must be of type double",))},
     "mixed_array_in_file": both("mixed_array.yaml", (), "sim_robot: q0 = [1, 0.5] mixes double and integer elements"),
+    # every number finite unless inf has a documented meaning
+    "infinite_gain": {
+        "ptsmc_controller": Run(EXAMPLE, ("lambda0:=.inf",), ("lambda0 = inf must be finite",)),
+        "sim_robot_node": Run(EXAMPLE, ("q0:=[.nan, 0.0]",), ("q0[0] = nan is not a number",))},
+    "non_finite_in_file": {
+        "ptsmc_controller": Run("non_finite.yaml", (), ("exponential_offset[0] = nan is not a number",)),
+        "sim_robot_node": Run("non_finite.yaml", (), ("disturbance term 'sine: {amplitude: .nan, omega: 1.0}': "
+                                                      "amplitude = nan must be finite",))},
+    "negative_infinite_limit": both(EXAMPLE, ("effort_limit:=[-.inf, 1.0]",),
+                                    "effort_limit[0] = -inf must be finite (only +inf, meaning no limit)"),
+    "tiny_real_time_factor": {
+        "ptsmc_controller": Run(EXAMPLE, ("sine_amplitude:=[.inf]",), ("sine_amplitude[0] = inf must be finite",)),
+        "sim_robot_node": Run(EXAMPLE, ("real_time_factor:=1e-300",),
+                              ("real_time_factor = 1e-300 must lie in [0.001, 1000]",))},
+    # no plant can be like that
+    "massless_model": both(EXAMPLE, ("robot_params:=[m1=0, m2=0, I1=0, I2=0]",),
+                           "the mass matrix M(q) is not positive definite at q = [",
+                           "nothing moves with joint(s) ['joint1', 'joint2']"),
+    "negative_mass": both(EXAMPLE, ("robot_params:=[m2=-1.5]",),
+                          "the body of joint 'joint2' has mass -1.5: it must be finite and >= 0"),
+    # the per-joint arrays of a law that is not selected are checked too
+    "inactive_law_arrays": {
+        "ptsmc_controller": Run(EXAMPLE, ("b1_hat_init:=[0.0, 0.0, 0.0]",),
+                                ("b1_hat_init has 3 elements, must have 1 or one per joint (2)",)),
+        "sim_robot_node": Run(EXAMPLE, ("effort_limit:=[1.0, 2.0, 3.0]",),
+                              ("effort_limit has 3 elements, must have 1 or one per joint (2)",))},
+    "long_reason_is_cut": both("long_value.yaml", (), "robot = 'xxxxxxxx", "xxx..."),
     "missing_file": both("missing.yaml", (),
                          "params file '{dir}/missing.yaml' cannot be read: No such file or directory"),
 }
 
 
 class Outcome(NamedTuple):
-    returncode: int | None  # None: had not exited after 90 s
+    returncode: int | None  # None: had not exited after 240 s (56 processes start at once)
     stdout: str
     stderr: str
 
@@ -114,7 +146,7 @@ def outcomes(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], 
             procs[case, exe] = subprocess.Popen(argv, cwd=REPO, env=ENV, text=True, stdout=subprocess.PIPE,
                                                 stderr=subprocess.PIPE)
     results = {}
-    deadline = time.monotonic() + 90.0  # a node that accepted its configuration runs on: killed
+    deadline = time.monotonic() + 240.0  # a node that accepted its configuration runs on: killed
     try:
         for key, proc in procs.items():
             try:
@@ -144,13 +176,14 @@ def test_invalid_configuration_exits_with_one_line(outcomes, case: str, exe: str
     lines = [line for line in outcome.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and outcome.stderr == lines[0] + "\n", outcome.stderr
     assert lines[0].startswith(prefix), lines[0]
+    assert len(lines[0]) <= ERROR_LINE_MAX, len(lines[0])
     for part in CASES[case][exe].expected:
         assert part.replace("{dir}", str(directory)) in lines[0], lines[0]
 
 
 # -- live: a rejected set leaves the running value -----------------------------------------------
 def test_sim_rejects_invalid_live_sets_and_keeps_running(tmp_path: Path) -> None:
-    """``ptsmc param set`` on the running simulator: out of range, a per-joint length and an
+    """``ptsmc param set`` on the running simulator: NaN, out of range, a per-joint length and an
     unbuildable disturbance are refused with the reason; the old values stay, the node runs on."""
     probe = Probe()
     try:
@@ -158,13 +191,16 @@ def test_sim_rejects_invalid_live_sets_and_keeps_running(tmp_path: Path) -> None
                    log_dir=tmp_path) as procs:
             client = probe.parameters(SIM)
             wait = ["--timeout", "15"]
-            rtf, q0, disturbance = ptsmc_all(
-                ["param", "set", SIM, "real_time_factor", "0.0", *wait],  # the open end of (0, 1000]
+            rtf, limit, q0, disturbance = ptsmc_all(
+                ["param", "set", SIM, "command_timeout", ".nan", *wait],  # no ROS range: the schema's check
+                ["param", "set", SIM, "effort_limit", "[0.0, 5.0]", *wait],  # the open end of (0, inf]
                 ["param", "set", SIM, "q0", "[1.0]", *wait],
                 ["param", "set", SIM, "disturbance", "['wobble: {amplitude: 1.0}']", *wait],
             )
             assert (rtf.returncode, rtf.stdout) == (1, ""), rtf
-            assert rtf.stderr == "Setting parameter failed: real_time_factor = 0 must lie in (0, 1000]\n"
+            assert rtf.stderr == "Setting parameter failed: command_timeout = nan is not a number\n"
+            assert (limit.returncode, limit.stdout) == (1, ""), limit
+            assert limit.stderr == "Setting parameter failed: effort_limit[0] = 0 must be > 0\n"
             assert (q0.returncode, q0.stdout) == (1, ""), q0
             assert q0.stderr == ("Setting parameter failed: q0 has 1 elements, must have one per joint "
                                  "(2: ['joint1', 'joint2'])\n")
@@ -228,6 +264,43 @@ def test_nodes_started_without_the_variable_run_on_localhost(tmp_path: Path) -> 
         while not all(line in log.read_text() for _, log, _ in procs):
             assert time.monotonic() < deadline, [log.read_text() for _, log, _ in procs]
             time.sleep(0.05)
+    finally:
+        for _, _, proc in procs:
+            proc.send_signal(signal.SIGINT)
+        for _, log, proc in procs:
+            assert proc.wait(timeout=10) == 0, log.read_text()
+
+
+# -- params files read as rcl reads them; every parameter typed ---------------------------------
+def test_params_files_are_read_as_rcl_reads_them(tmp_path: Path) -> None:
+    """``q0: [1e-3, 0.0]`` is two doubles to rcl (PyYAML reads a string): the sim starts with it.
+    A misspelled node section makes the node warn that it runs on defaults. Every parameter has a
+    typed value: the arrays the node resolves (effort_limit, q0, joints) show what is in use, the
+    others are empty arrays of their type, never "not set"."""
+    sim_file = tmp_path / "sim.yaml"
+    sim_file.write_text("sim_robot:\n  ros__parameters:\n    q0: [1e-3, 0.0]\n    dq0: [0.0, 0.0]\n")
+    misspelled = tmp_path / "misspelled.yaml"
+    misspelled.write_text("ptsmc_controler:\n  ros__parameters:\n    Tc1: 2.0\n")
+    procs = []
+    try:
+        for exe, path in (("sim_robot_node", sim_file), ("ptsmc_controller", misspelled)):
+            log = tmp_path / f"{exe}.log"
+            procs.append((exe, log, subprocess.Popen([str(BIN / exe), "--ros-args", "--params-file", str(path)],
+                                                     cwd=REPO, env=ENV, stdout=log.open("w"),
+                                                     stderr=subprocess.STDOUT)))
+        wait = ["--timeout", "30"]
+        q0, limit, joints, hold, tc1 = ptsmc_all(
+            ["param", "get", SIM, "q0", *wait], ["param", "get", "/ptsmc_controller", "effort_limit", *wait],
+            ["param", "get", SIM, "joints", *wait], ["param", "get", "/ptsmc_controller", "hold_position", *wait],
+            ["param", "get", "/ptsmc_controller", "Tc1", *wait])
+        assert q0.stdout == "Double values are: [0.001, 0.0]\n", q0
+        assert limit.stdout == "Double values are: [1000.0, 1000.0]\n", limit  # two_link_nominal's rating
+        assert joints.stdout == "String values are: ['joint1', 'joint2']\n", joints
+        assert hold.stdout == "Double values are: []\n", hold
+        assert tc1.stdout == "Double value is: 1.2\n", tc1  # the misspelled section did not apply
+        warning = ("no section for node 'ptsmc_controller' in " + str(misspelled)
+                   + " (sections: ptsmc_controler) (did you mean 'ptsmc_controler'?): its parameters are the defaults")
+        assert warning in procs[1][1].read_text(), procs[1][1].read_text()
     finally:
         for _, _, proc in procs:
             proc.send_signal(signal.SIGINT)

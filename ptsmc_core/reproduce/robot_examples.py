@@ -34,7 +34,16 @@ import numpy as np
 from .. import metrics as M
 from ..disturbances import example3_disturbance, example5_disturbance, example6_disturbance
 from ..jsonable import jsonable
-from ..paper import CONTROLLERS, DT, EXAMPLE3_PARAMS, EXAMPLE6_NOMINAL_MASS_SCALE, Q0_RRP, Q0_TWO_LINK, T_END
+from ..paper import (
+    CONTROLLERS,
+    DT,
+    EXAMPLE3_PARAMS,
+    EXAMPLE6_NOMINAL_MASS_SCALE,
+    NO_EFFORT_LIMIT,
+    Q0_RRP,
+    Q0_TWO_LINK,
+    T_END,
+)
 from ..references import ExponentialReference, SinusoidReference
 from ..robot_control.factory import make_controller
 from ..robots import RobotSpec, robot_pair
@@ -99,6 +108,7 @@ def _rrp():
 def _run(key: str, plant, nominal, reference, disturbance, q0, t_end, prog: _Progress, label: str,
          extra_meta: dict[str, Any]) -> RobotRun:
     kind, values = CONTROLLERS[key]
+    values = {**values, **NO_EFFORT_LIMIT}  # as in the paper: no actuator limit
     ctrl = make_controller(kind, nominal, values)
     cb = prog.run(label)
     run = simulate_robot(

@@ -38,8 +38,9 @@ def _f(
     kind: str = "double",
     group: str = "",
     unit: str = "",
+    inf_means: str = "",
 ) -> Field:
-    return Field(name, kind, default, description, interval, unit=unit, group=group)
+    return Field(name, kind, default, description, interval, unit=unit, group=group, inf_means=inf_means)
 
 
 ROBOT_GAINS_SCHEMA = Schema.of(
@@ -116,9 +117,10 @@ ROBOT_GAINS_SCHEMA = Schema.of(
         _f(
             "b_hat_max",
             math.inf,
-            "projection bound on every estimate (inf = off, the paper's laws)",
+            "projection bound on every estimate",
             POSITIVE,
             group="adaptive",
+            inf_means="no projection (the paper's laws)",
         ),
         # NFTSMC (spec 7a, Yang & Yang 2011)
         _f(
@@ -261,10 +263,12 @@ ROBOT_GAINS_SCHEMA = Schema.of(
         _f(
             "effort_limit",
             (),
-            "clamp abs(tau_i) to this (N m or N); empty = the nominal model's limits (inf = none)",
+            "clamp abs(tau_i) to this (N m or N); one value for all joints or one per joint; "
+            "empty = the nominal model's limits",
             POSITIVE,
             kind="double_array",
             group="output",
+            inf_means="no limit",
         ),
     ],
     [

@@ -6,6 +6,7 @@ from .rrp import (
     RRP_A_LABEL,
     RRP_B_LABEL,
     RRP_DEFAULT,
+    RRP_EFFORT_LIMIT,
     RRPParams,
     build_rrp_a,
     build_rrp_b,
@@ -13,6 +14,7 @@ from .rrp import (
     rrp_b_closed_form,
 )
 from .two_link import (
+    TWO_LINK_EFFORT_LIMIT,
     TWO_LINK_LABEL,
     TWO_LINK_NOMINAL,
     TWO_LINK_TRUE,
@@ -40,8 +42,10 @@ __all__ = [
     "RRP_A_LABEL",
     "RRP_B_LABEL",
     "RRP_DEFAULT",
+    "RRP_EFFORT_LIMIT",
     "TWO_LINK_LABEL",
     "TWO_LINK_NOMINAL",
+    "TWO_LINK_EFFORT_LIMIT",
     "TWO_LINK_TRUE",
     "RRPParams",
     "RobotModel",

@@ -72,6 +72,51 @@ def add_point_mass_link(
     model.addBodyFrame(link_name, joint_id, pin.SE3.Identity(), joint_frame)
 
 
+def _check_physical(model: pin.Model, name: str, home: np.ndarray, joint_names: Sequence[str]) -> None:
+    """Refuse what no plant can be: non-finite or negative masses, inertias that are not
+    positive semi-definite, zero joint axes, negative rotor inertia, or a mass matrix that is not
+    positive definite (at the home configuration and at seeded random ones within the limits)."""
+    for j in range(1, model.njoints):
+        body, link = model.inertias[j], model.names[j]
+        inertia = np.asarray(body.inertia, dtype=float)
+        if not (np.isfinite(body.mass) and body.mass >= 0.0):
+            raise ValueError(f"{name}: the body of joint {link!r} has mass {body.mass!r}: it must be finite and >= 0")
+        if not (np.all(np.isfinite(inertia)) and np.all(np.isfinite(body.lever))):
+            raise ValueError(f"{name}: the body of joint {link!r} has a non-finite inertia or centre of mass")
+        if np.linalg.eigvalsh(0.5 * (inertia + inertia.T))[0] < -1e-12 * max(1.0, np.abs(inertia).max()):
+            raise ValueError(f"{name}: the rotational inertia of the body of joint {link!r} is not positive "
+                             "semi-definite")
+        joint = model.joints[j]
+        if joint.shortname() in ("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"):
+            axis = np.asarray(joint.extract().axis, dtype=float)
+            if not (np.all(np.isfinite(axis)) and np.linalg.norm(axis) > 0.0):
+                raise ValueError(f"{name}: joint {link!r} has the axis {axis.tolist()}: it must be a non-zero vector")
+    armature = np.asarray(model.armature, dtype=float)
+    if not np.all(np.isfinite(armature) & (armature >= 0.0)):
+        raise ValueError(f"{name}: rotor inertia (armature) {armature.tolist()} must be finite and >= 0")
+    data = model.createData()
+    lower, upper = np.asarray(model.lowerPositionLimit, float), np.asarray(model.upperPositionLimit, float)
+    with np.errstate(over="ignore", invalid="ignore"):  # Pinocchio's "unlimited" is +-max double
+        bounded = np.isfinite(lower) & np.isfinite(upper) & (lower < upper) & (np.abs(upper - lower) < 1e3)
+    rng = np.random.default_rng(0)
+    for k in range(5):
+        q = home.copy() if k == 0 else np.where(bounded, rng.uniform(np.where(bounded, lower, 0.0),
+                                                                     np.where(bounded, upper, 1.0)),
+                                                 rng.uniform(-np.pi, np.pi, home.size))
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        try:
+            if not np.all(np.isfinite(M)):
+                raise np.linalg.LinAlgError
+            np.linalg.cholesky(M)
+        except np.linalg.LinAlgError:
+            weak = [joint_names[i] for i in range(M.shape[0]) if not (M[i, i] > 1e-12)]
+            hint = (f": nothing moves with joint(s) {weak} (no mass and no rotor inertia beyond them)" if weak
+                    else " (check the masses, inertias and rotor inertias)")
+            raise ValueError(f"{name}: the mass matrix M(q) is not positive definite at q = "
+                             f"{np.round(q, 4).tolist()}{hint}") from None
+
+
 class _BoundPin(partial):
     """``pin.<name>(model, data, ...)`` bound to a RobotModel's model and data: a C-level call
     (no Python frame), picklable by re-binding on load."""
@@ -136,6 +181,7 @@ class RobotModel:
             raise ValueError(f"{name}: home must have {nv} values, got {home!r}")
         self._home = _read_only(home_q)
         self._lower = np.tril_indices(nv, -1)
+        _check_physical(model, name, home_q, names)
 
     @property
     def nq(self) -> int:

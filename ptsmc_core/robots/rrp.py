@@ -38,6 +38,9 @@ class RRPParams:
 
 
 RRP_DEFAULT = RRPParams()
+#: Actuator rating assumed for the RRP stand-ins [N m, N m, N] (the paper gives none): about three
+#: times the largest torques of the Example 6 run (63 / 34 N m, 15 N).
+RRP_EFFORT_LIMIT = (200.0, 200.0, 100.0)
 
 
 def _build_rrp(
@@ -55,18 +58,18 @@ def _build_rrp(
     add_point_mass_link(model, "universe", pin.JointModelRZ(), origin, "joint1", "link1", p.m1, along_l1)
     add_point_mass_link(model, "link1", pin.JointModelRZ(), along_l1, "joint2", "link2", p.m2, along_l2)
     add_point_mass_link(model, "link2", slider, along_l2, "joint3", "slider", p.m3, origin)
-    return RobotModel(model, name, label, effort_limit=effort_limit)
+    return RobotModel(model, name, label, effort_limit=effort_limit if effort_limit is not None else (np.inf,) * 3)
 
 
 def build_rrp_a(
-    params: RRPParams = RRP_DEFAULT, effort_limit: ArrayLike | None = None, name: str = "rrp_a"
+    params: RRPParams = RRP_DEFAULT, effort_limit: ArrayLike | None = RRP_EFFORT_LIMIT, name: str = "rrp_a"
 ) -> RobotModel:
     """Stand-in A: RZ, RZ at (l1, 0, 0), PZ at (l2, 0, 0); gravity (0, 0, -g)."""
     return _build_rrp(params, pin.JointModelPZ(), (0.0, 0.0, -params.g), name, RRP_A_LABEL, effort_limit)
 
 
 def build_rrp_b(
-    params: RRPParams = RRP_DEFAULT, effort_limit: ArrayLike | None = None, name: str = "rrp_b"
+    params: RRPParams = RRP_DEFAULT, effort_limit: ArrayLike | None = RRP_EFFORT_LIMIT, name: str = "rrp_b"
 ) -> RobotModel:
     """Stand-in B: RZ, RZ at (l1, 0, 0), PX at (l2, 0, 0); gravity (0, -g, 0)."""
     return _build_rrp(params, pin.JointModelPX(), (0.0, -params.g, 0.0), name, RRP_B_LABEL, effort_limit)

@@ -38,14 +38,18 @@ class TwoLinkParams:
 
 TWO_LINK_TRUE = TwoLinkParams()
 TWO_LINK_NOMINAL = TwoLinkParams(m1=0.6, m2=0.8, I1=6.0, I2=6.0)
+#: Actuator rating assumed for the two-link arm [N m] (the paper gives none): twice the largest
+#: torque Example 3 commands (Table 2: 499 N m). The reproductions of the paper run without a limit.
+TWO_LINK_EFFORT_LIMIT = (1000.0, 1000.0)
 
 
 def build_two_link(
     params: TwoLinkParams = TWO_LINK_TRUE,
-    effort_limit: ArrayLike | None = None,
+    effort_limit: ArrayLike | None = TWO_LINK_EFFORT_LIMIT,
     name: str = "two_link",
 ) -> RobotModel:
-    """Pinocchio model of the two-link arm (reproduces :func:`two_link_closed_form` to ~1e-14)."""
+    """Pinocchio model of the two-link arm (reproduces :func:`two_link_closed_form` to ~1e-14);
+    ``effort_limit``: per joint [N m], ``None`` = unlimited."""
     p = params
     model = pin.Model()
     model.name = name
@@ -54,7 +58,8 @@ def build_two_link(
     add_point_mass_link(model, "universe", pin.JointModelRZ(), origin, "joint1", "link1", p.m1, along_l1)
     add_point_mass_link(model, "link1", pin.JointModelRZ(), along_l1, "joint2", "link2", p.m2, along_l2)
     model.armature = np.array([p.I1, p.I2])
-    return RobotModel(model, name, TWO_LINK_LABEL, effort_limit=effort_limit)
+    limit = (np.inf, np.inf) if effort_limit is None else effort_limit
+    return RobotModel(model, name, TWO_LINK_LABEL, effort_limit=limit)
 
 
 def two_link_closed_form(

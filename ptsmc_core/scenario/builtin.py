@@ -13,7 +13,15 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from ..paper import CONTROLLERS, EXAMPLE3_PARAMS, EXAMPLE6_NOMINAL_MASS_SCALE, Q0_RRP, Q0_TWO_LINK
+from ..paper import (
+    CONTROLLERS,
+    EXAMPLE3_PARAMS,
+    EXAMPLE3_REFERENCE,
+    EXAMPLE6_NOMINAL_MASS_SCALE,
+    EXAMPLE6_REFERENCE,
+    Q0_RRP,
+    Q0_TWO_LINK,
+)
 from .files import PARAMS_DIR, render_params_yaml
 from .schemas import CONTROLLER_NODE, CONTROLLER_NODE_SCHEMA, SIM_NODE, SIM_SCHEMA
 
@@ -21,7 +29,7 @@ DT_CONTROL = 1e-3
 DT_PLANT = 1e-4
 
 _TIMING = {"dt_control": DT_CONTROL, "dt_plant": DT_PLANT}
-_TWO_LINK = ({"robot": "two_link_nominal"}, {"robot": "two_link", "q0": Q0_TWO_LINK, **_TIMING})
+_TWO_LINK = ({"robot": "two_link_nominal", **EXAMPLE3_REFERENCE}, {"robot": "two_link", "q0": Q0_TWO_LINK, **_TIMING})
 
 #: UR5 (example-robot-data): the nominal model has every inertia 20 % too large; the reference
 #: swings every joint by 0.3 rad around a bent pose, starting 0.2 rad off it; the disturbance is
@@ -60,7 +68,7 @@ SCENARIOS: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
     "example6": (
         "Example 6: Theorem 3 on RRP stand-in A (SCARA-type; nominal masses x0.8), sinusoid reference",
         {"robot": "rrp_a", "robot_mass_scale": EXAMPLE6_NOMINAL_MASS_SCALE, "controller": "adaptive",
-         **CONTROLLERS["proposed_adaptive"][1], "reference": "sine"},
+         **CONTROLLERS["proposed_adaptive"][1], **EXAMPLE6_REFERENCE},
         {"robot": "rrp_a", "q0": Q0_RRP, "disturbance": ("example6",), **_TIMING},
     ),
     "ur5": (

@@ -25,9 +25,17 @@ from ..sim.loop import simulate_robot
 from ..sim.plant import PlantStepper
 from ..sim.run import RobotRun
 from .disturbance import make_sim_disturbance
-from .reference import reference_from_values
+from .reference import check_reference_values, reference_from_values
 from .robot import ConfigError, build_robot_model
 from .schemas import CONTROLLER_NODE_SCHEMA, SIM_SCHEMA, n_sub
+
+#: The controller's per-joint arrays (one value per joint, or one for all), of every law.
+PER_JOINT = ("b0", "b1", "b2", "b0_hat_init", "b1_hat_init", "b2_hat_init", "effort_limit")
+
+
+def _model_defaults(model: RobotModel) -> dict[str, Any]:
+    return {"joints": tuple(model.joint_names), "robot_armature": tuple(model.armature.tolist()),
+            "effort_limit": tuple(model.effort_limit.tolist())}
 
 
 def _from_values(cls, schema, values: Mapping[str, Any], model: RobotModel | None):
@@ -61,14 +69,21 @@ class ControllerConfig:
     def n(self) -> int:
         return self.nominal.nv
 
+    def resolved(self) -> dict[str, Any]:
+        """What the empty arrays of :attr:`values` stand for, on this model."""
+        return _model_defaults(self.nominal)
+
     def check(self, candidate: Mapping[str, Any]) -> str | None:
-        """Why the controller or the reference cannot be built from ``candidate`` on this model."""
+        """Why the controller or the reference cannot be built from ``candidate`` on this model;
+        the per-joint arrays of every law are checked, not only the selected law's."""
         try:
+            for name in PER_JOINT:
+                if candidate[name]:
+                    per_joint(name, candidate[name], self.n, positive=name == "effort_limit")
             make_controller(candidate["controller"], self.nominal, candidate)
-            reference_from_values(candidate, self.n, None)
         except ValueError as exc:
             return str(exc)
-        return None
+        return check_reference_values(candidate, self.n)
 
     def controller(self, values: Mapping[str, Any] | None = None) -> RobotController:
         """The controller selected by ``values`` (default: this config's)."""
@@ -95,6 +110,10 @@ class SimConfig:
     @property
     def n(self) -> int:
         return self.plant.nv
+
+    def resolved(self) -> dict[str, Any]:
+        """What the empty arrays of :attr:`values` stand for, on this model."""
+        return {**_model_defaults(self.plant), "q0": tuple(self.plant.home.tolist()), "dq0": (0.0,) * self.n}
 
     def check(self, candidate: Mapping[str, Any]) -> str | None:
         """Why ``candidate`` does not fit this model (lengths, the disturbance terms)."""

@@ -8,6 +8,7 @@ from typing import Any
 import yaml
 
 from ..schema import Field, Schema
+from . import params_yaml
 from .names import CONTROLLER_NODE, PARAMS_DIR, SIM_NODE
 from .schemas import CONTROLLER_NODE_SCHEMA, SIM_SCHEMA
 
@@ -15,12 +16,14 @@ __all__ = ["PARAMS_DIR", "load_params_file", "params_section", "plain_value", "r
 
 
 def load_params_file(path: str | Path) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(controller values, sim values) of a params file, validated by the node schemas."""
-    content = yaml.safe_load(Path(path).read_text())
+    """(controller values, sim values) of a params file (read as rcl reads it: wildcard sections, then
+    the node's own), validated by the node schemas."""
+    content = params_yaml.load(Path(path).read_text())
+    content = content if isinstance(content, dict) else {}
 
     def section(node: str, schema: Schema) -> dict[str, Any]:
-        values = (content.get(node) or {}).get("ros__parameters") or {}
-        return schema.validate({k: v for k, v in values.items() if k in schema})
+        values = params_yaml.node_parameters(content, node)
+        return schema.validate({k: v for k, v in values.items() if k in schema and v is not None})
 
     return section(CONTROLLER_NODE, CONTROLLER_NODE_SCHEMA), section(SIM_NODE, SIM_SCHEMA)
 

@@ -74,7 +74,7 @@ SIM_SCHEMA = Schema.of(
               "number of dt_plant steps, torque held in between)", Interval(1e-6, 1.0), unit="s",
               read_only=True, group="timing"),
         Field("real_time_factor", "double", 1.0, "realtime mode: sim seconds per wall second",
-              Interval(0.0, 1e3, lo_open=True), group="timing"),
+              Interval(1e-3, 1e3), group="timing"),
         Field("command_timeout", "double", 1.0,
               "lockstep: wall time to wait for the command of a published state before publishing it "
               "again; realtime: a command older than this (wall time) is replaced by zero effort; "
@@ -84,9 +84,9 @@ SIM_SCHEMA = Schema.of(
         Field("start_paused", "bool", False, "start paused (resume with the ~/pause service)",
               read_only=True, group="timing"),
         Field("effort_limit", "double_array", (),
-              "clamp on the applied torque per joint (one value = all joints; .inf = none); "
-              "empty = the model's limits", Interval(0.0, None, lo_open=True), unit="N m or N",
-              group="actuation"),
+              "clamp on the applied torque per joint (one value = all joints); empty = the model's limits",
+              Interval(0.0, None, lo_open=True), unit="N m or N",
+              group="actuation", inf_means="no limit"),
         Field("disturbance", "string_array", (),
               "external torque terms, summed: none, example3, example5, example6, or "
               "'kind: {options}' with kind in sine, step, ramp, noise (+ t_start, duration); empty = none",

@@ -52,7 +52,7 @@ integral state of the baselines).
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -88,9 +88,9 @@ class PTSMCControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__(CONTROLLER_NODE)
-        self.params = SchemaParameters(self, CONTROLLER_NODE_SCHEMA, check=lambda v: self.config.check(v))
+        self.params = SchemaParameters(self, CONTROLLER_NODE_SCHEMA, check=lambda v: self.config.check(v),
+                                       resolve=self._configure)
         v = self.params.values
-        self.config = ControllerConfig.from_values(v)
         self.nominal = self.config.nominal
         self.joints = list(self.nominal.joint_names)
         self.n = self.nominal.nv
@@ -128,6 +128,11 @@ class PTSMCControllerNode(Node):
             f"{self.controller.label} on {self.nominal.label}: joints {self.joints}, reference {v['reference']}")
 
     # -- parameters ---------------------------------------------------------------------------
+    def _configure(self, values: Mapping[str, Any]) -> Mapping[str, Any]:
+        """The start-up values -> the config (ConfigError if invalid); what empty arrays stand for."""
+        self.config = ControllerConfig.from_values(values)
+        return self.config.resolved()
+
     def _refresh(self, q: np.ndarray) -> None:
         """Apply the parameter snapshot if it changed (at the start of an update)."""
         if self.params.version == self._applied:

@@ -21,7 +21,8 @@ joint_trajectory_controller's parameter-struct refresh.
 
 Empty arrays: rclpy cannot infer a type from ``[]`` and the params-file parser reads ``[]``
 as "not set", so an array field with an empty default is declared statically typed without a
-value, and an array parameter that is "not set" reads as ``()``.
+value and then given one: what the node resolves it to (``resolve``), else an empty array of its
+type. An array parameter that is "not set" reads as ``()``.
 """
 from __future__ import annotations
 
@@ -31,7 +32,12 @@ from collections.abc import Callable, Mapping
 from types import MappingProxyType
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -123,11 +129,18 @@ class SchemaParameters:
     successful set. ``check(candidate)``, if given, runs on a candidate set that passed the
     schema and returns a reason to refuse it (node-specific checks: per-joint lengths, whether
     the core objects can be built); it is not called at startup, where the node builds them.
+
+    ``resolve(values)``, if given, runs once on the validated start-up values and returns what
+    the empty arrays stand for (e.g. ``effort_limit`` -> the model's limits, ``q0`` -> the home
+    configuration); those become the parameters' values, so ``param get``/``dump`` show what is
+    in use. Every parameter ends up with a typed value (an unresolved empty array is an empty
+    array of its type, not "not set").
     """
 
     def __init__(
         self, node: Node, schema: Schema,
         check: Callable[[Mapping[str, Any]], str | None] | None = None,
+        resolve: Callable[[Mapping[str, Any]], Mapping[str, Any]] | None = None,
     ) -> None:
         self._node = node
         self.schema = schema
@@ -137,6 +150,16 @@ class SchemaParameters:
             values = schema.validate(raw)
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
+        resolved = dict(resolve(values)) if resolve is not None else {}
+        for f in schema:
+            if f.kind.endswith("_array") and not len(f.default):  # declared without a value: set it now
+                value = values[f.name] if len(values[f.name]) else resolved.get(f.name, ())
+                err = self.schema.field_error(f.name, value)
+                if err:
+                    raise ConfigError(err)
+                values[f.name] = f.coerce(value)
+                node.set_parameters([Parameter(f.name, ROS_TYPES[f.kind], to_ros(f, value))])
+                node.set_descriptor(f.name, descriptor(schema, f))  # read-only from now on, where declared so
         self._values: Mapping[str, Any] = MappingProxyType(values)
         self.version = 0
         self._warn_unknown_overrides()
@@ -156,6 +179,7 @@ class SchemaParameters:
         d = descriptor(self.schema, f)
         try:
             if f.kind.endswith("_array") and not len(f.default):
+                d.read_only = False  # until its value is set (see __init__), then the real descriptor
                 param = self._node.declare_parameter(f.name, ROS_TYPES[f.kind], d)
             else:
                 param = self._node.declare_parameter(f.name, to_ros(f, f.default), d)

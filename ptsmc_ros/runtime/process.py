@@ -8,6 +8,7 @@ published and shuts down in order (status 0, well within 2 s of the signal).
 """
 from __future__ import annotations
 
+import difflib
 import json
 import os
 import re
@@ -28,12 +29,21 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
-from ptsmc_core.scenario import ConfigError
+from ptsmc_core.scenario import ConfigError, params_yaml
+
+#: A start-up error is one line of at most this many characters (longer reasons are cut with "...").
+ERROR_LINE_MAX = 400
+
+
+def one_line(text: str, limit: int = ERROR_LINE_MAX) -> str:
+    """The first line of ``text``, at most ``limit`` characters."""
+    line = text.splitlines()[0] if text else ""
+    return line if len(line) <= limit else line[:limit - 3] + "..."
 
 
 def exit_on_config_error(node_name: str, error: Exception | str) -> NoReturn:
-    """Print ``<node>: invalid configuration: <reason>`` on stderr and exit with status 2."""
-    print(f"{node_name}: invalid configuration: {str(error).splitlines()[0]}", file=sys.stderr)
+    """Print ``<node>: invalid configuration: <reason>`` on stderr (one line) and exit with status 2."""
+    print(one_line(f"{node_name}: invalid configuration: {error}"), file=sys.stderr)
     raise SystemExit(2)
 
 
@@ -104,7 +114,7 @@ def check_params_file(path: str) -> str | None:
     except (OSError, UnicodeDecodeError) as exc:
         return f"params file {path!r} cannot be read: {getattr(exc, 'strerror', None) or exc}"
     try:
-        content = yaml.safe_load(text)
+        content = params_yaml.load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
@@ -114,6 +124,20 @@ def check_params_file(path: str) -> str | None:
         what = "is empty" if content in (None, {}) else f"holds a {_kind(content)} ({str(content)[:80]!r})"
         return f"params file {path} {what}: it {_PARAMS_SHAPE}"
     return _check_sections(path, content)
+
+
+def missing_section(node_name: str, paths: Sequence[str]) -> str | None:
+    """A warning when none of the params files has a section that applies to ``node_name``."""
+    found = []
+    for path in paths:
+        content = params_yaml.load(Path(path).read_text())
+        found += params_yaml.section_names(content) if isinstance(content, dict) else []
+    if not paths or any(params_yaml.matches(name, node_name) for name in found):
+        return None
+    close = difflib.get_close_matches(node_name, [n.strip("/") for n in found], n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    return (f"no section for node {node_name!r} in {', '.join(paths)} (sections: {', '.join(found) or 'none'})"
+            f"{hint}: its parameters are the defaults")
 
 
 def _rcl_reason(exc: Exception) -> str:
@@ -217,10 +241,12 @@ def run_node(node_name: str, make_node: Callable[[], Node], args: list[str] | No
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    for path in params_file_args(sys.argv if args is None else args):
+    files = params_file_args(sys.argv if args is None else args)
+    for path in files:
         reason = check_params_file(path)
         if reason:
             exit_on_config_error(node_name, reason)
+    no_section = missing_section(node_name, files)
     try:
         _init(args)
     except rclpy_implementation.RCLError as exc:  # e.g. a malformed -p override
@@ -232,6 +258,8 @@ def run_node(node_name: str, make_node: Callable[[], Node], args: list[str] | No
         rclpy.try_shutdown()
         exit_on_config_error(node_name, exc)
     node.get_logger().info(f"discovery: {discovery_settings()}")
+    if no_section:
+        node.get_logger().warn(no_section)
     supervised = bool(os.environ.get(PUBLISH_COUNTS_ENV))
     parent = os.getppid()
     if supervised:

@@ -1,0 +1,164 @@
+"""The scenario layer: parameter values -> core objects, params files read as rcl reads them."""
+from __future__ import annotations
+
+import ctypes
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ptsmc_core.paper import EXAMPLE6_REFERENCE, Q0_TWO_LINK
+from ptsmc_core.robots import RRP_EFFORT_LIMIT, TWO_LINK_EFFORT_LIMIT, RobotSpec, build_robot
+from ptsmc_core.scenario import (
+    PARAMS_DIR,
+    ConfigError,
+    ControllerConfig,
+    Scenario,
+    SimConfig,
+    load_params_file,
+    make_sim_disturbance,
+)
+from ptsmc_core.scenario.params_yaml import load, node_parameters, scalar
+
+LIBC = ctypes.CDLL(None)
+LIBC.strtod.restype = ctypes.c_double
+LIBC.strtod.argtypes = [ctypes.c_char_p, ctypes.POINTER(ctypes.c_char_p)]
+LIBC.strtoll.restype = ctypes.c_longlong
+LIBC.strtoll.argtypes = [ctypes.c_char_p, ctypes.POINTER(ctypes.c_char_p), ctypes.c_int]
+LIBC.__errno_location.restype = ctypes.POINTER(ctypes.c_int)
+
+
+def rcl_scalar(text: str):
+    """rcl_yaml_param_parser's rule for a plain scalar, with libc's own strtoll/strtod (the oracle)."""
+    if text in {"Y", "y", "yes", "Yes", "YES", "true", "True", "TRUE", "on", "On", "ON"}:
+        return True
+    if text in {"N", "n", "no", "No", "NO", "false", "False", "FALSE", "off", "Off", "OFF"}:
+        return False
+    special = {f"{sign}.{word}" for sign in ("", "+", "-") for word in ("inf", "Inf", "INF")} | {
+        ".nan", ".NaN", ".NAN"}
+    if text in special:  # rcl: strtod from the first letter, the sign applied by hand
+        value = LIBC.strtod(text.lstrip("+-.").encode(), None)
+        return -value if text.startswith("-") else value
+    raw = ctypes.create_string_buffer(text.encode())
+    start = ctypes.addressof(raw)
+    for parse, args in ((LIBC.strtoll, (0,)), (LIBC.strtod, ())):
+        end = ctypes.c_char_p()
+        LIBC.__errno_location()[0] = 0
+        value = parse(ctypes.cast(start, ctypes.c_char_p), ctypes.byref(end), *args)
+        stop = ctypes.cast(end, ctypes.c_void_p).value
+        if LIBC.__errno_location()[0] == 0 and text and stop != start and stop == start + len(text.encode()):
+            return value
+    return text
+
+
+NUMBERISH = st.text(alphabet="0123456789+-.eExXabcdfinINFtyNAp_ ", min_size=1, max_size=12)
+
+
+@settings(max_examples=3000, deadline=None)
+@given(NUMBERISH)
+def test_scalars_are_typed_as_rcl_types_them(text: str) -> None:
+    if text.strip() != text or "_" in text:  # YAML strips plain scalars; no digit separators in C
+        text = text.strip().replace("_", "") or "0"
+    ours, oracle = scalar(text), rcl_scalar(text)
+    assert type(ours) is type(oracle), (text, ours, oracle)
+    if isinstance(ours, float):
+        assert (math.isnan(ours) and math.isnan(oracle)) or ours == oracle, (text, ours, oracle)
+    else:
+        assert ours == oracle, (text, ours, oracle)
+
+
+def test_params_yaml_quirks() -> None:
+    content = load("n:\n  ros__parameters:\n    q0: [1e-3, 0.0]\n    o: 010\n    h: 0x10\n    y: Y\n"
+                   "    s: 'yes'\n    t: !!str 12\n    big: 1e999\n    inf: -.Inf\n    e:\n")
+    values = content["n"]["ros__parameters"]
+    assert values == {"q0": [0.001, 0.0], "o": 8, "h": 16, "y": True, "s": "yes", "t": "12", "big": "1e999",
+                      "inf": -math.inf, "e": None}
+
+
+def test_wildcard_sections_then_the_nodes_own() -> None:
+    content = load("/**:\n  ros__parameters:\n    a: 1\n    b: 2\nx:\n  ros__parameters:\n    a: 5\n"
+                   "/ns/*:\n  ros__parameters:\n    c: 3\n")
+    assert node_parameters(content, "x") == {"a": 5, "b": 2}
+    assert node_parameters(content, "/ns/y") == {"a": 1, "b": 2, "c": 3}
+
+
+def test_built_in_models_have_documented_effort_limits_and_the_paper_runs_none() -> None:
+    np.testing.assert_array_equal(build_robot("two_link").effort_limit, TWO_LINK_EFFORT_LIMIT)
+    np.testing.assert_array_equal(build_robot("rrp_a").effort_limit, RRP_EFFORT_LIMIT)
+    # the default controller on the default arm clamps to the nominal model's rating
+    config = ControllerConfig.from_values({})
+    controller = config.controller()
+    tau = controller.update(0.0, np.array([3.0, -3.0]), np.array([20.0, -20.0]), config.reference(np.zeros(2))(0.0))
+    assert np.all(np.abs(tau) <= np.array(TWO_LINK_EFFORT_LIMIT)) and controller.last.effort_clamped
+
+
+def test_sine_reference_one_value_for_all_joints_and_defaults_on_any_arm() -> None:
+    config = ControllerConfig.from_values({"reference": "sine", "sine_amplitude": (0.2,), "sine_omega": (2.0,)})
+    ref = config.reference(np.array([0.5, -0.5]))
+    np.testing.assert_allclose(ref(0.0).q, [0.5, -0.5])  # offset: the first measured position
+    np.testing.assert_allclose(ref(np.pi / 4).q, [0.7, -0.3])
+    ControllerConfig.from_values({"reference": "sine"})  # the defaults fit the two-link arm
+    ur5 = ControllerConfig.from_values({"robot": "ur5", "reference": "sine"})
+    assert ur5.reference(np.zeros(6))(1.0).q.shape == (6,)
+    with pytest.raises(ConfigError, match=r"sine_phase has 3 elements, must have 1 or one per joint \(2\)"):
+        ControllerConfig.from_values({"reference": "sine", "sine_phase": EXAMPLE6_REFERENCE["sine_phase"]})
+
+
+def test_inactive_reference_and_law_arrays_are_checked() -> None:
+    with pytest.raises(ConfigError, match=r"hold_position has 3 elements.*\(for reference = 'hold'\)"):
+        ControllerConfig.from_values({"reference": "paper_exponential", "hold_position": (0.0, 0.0, 0.0)})
+    with pytest.raises(ConfigError, match="b2_hat_init has 3 elements"):
+        ControllerConfig.from_values({"controller": "ptsmc", "b2_hat_init": (0.0, 0.0, 0.0)})
+    with pytest.raises(ConfigError, match="reference = 'paper_exponential' gives 2 joint values"):
+        ControllerConfig.from_values({"robot": "ur5", "reference": "paper_exponential"})
+
+
+@pytest.mark.parametrize("spec, error", [
+    ("sine: {amplitude: .nan, omega: 1.0}", "amplitude = nan must be finite"),
+    ("sine: {amplitude: 1.0, omega: .inf}", "omega = inf must be finite"),
+    ("step: {t0: 0.0, value: [1.0, x]}", "value = 'x' must be a number"),
+    ("step: {t0: 0.0, value: 1.0, duration: -1.0}", "duration = -1.0 must be >= 0"),
+    ("sine: 3", "the options of 'sine' must be a mapping"),
+])
+def test_disturbance_terms_are_finite(spec: str, error: str) -> None:
+    with pytest.raises(ValueError, match=error):
+        make_sim_disturbance([spec], 2)
+
+
+def test_disturbance_term_without_the_space_after_the_colon() -> None:
+    spaced = make_sim_disturbance(["sine: {amplitude: [2.0, 1.0], omega: 3.0}"], 2)
+    tight = make_sim_disturbance(["sine:{amplitude: [2.0, 1.0], omega: 3.0}"], 2)
+    np.testing.assert_array_equal(spaced(0.3), tight(0.3))
+    forever = make_sim_disturbance(["step: {t0: 0.0, value: 2.0, duration: .inf}"], 2)
+    np.testing.assert_array_equal(forever(1e6), [2.0, 2.0])
+
+
+@pytest.mark.parametrize("spec, error", [
+    (RobotSpec("two_link", params={"m1": -1.0}), "the body of joint 'joint1' has mass -1.0"),
+    (RobotSpec("two_link", params={"m2": math.nan}), "the body of joint 'joint2' has mass nan"),
+    (RobotSpec("rrp_a", params={"m3": 0.0}), r"nothing moves with joint\(s\) \['joint3'\]"),
+])
+def test_physically_impossible_models_are_refused(spec: RobotSpec, error: str) -> None:
+    with pytest.raises(ValueError, match=error):
+        build_robot(spec)
+
+
+def test_zero_axis_in_a_urdf_is_refused() -> None:
+    urdf = ("<robot name='r'><link name='base'/><link name='l1'><inertial><mass value='1'/>"
+            "<inertia ixx='0.1' iyy='0.1' izz='0.1' ixy='0' ixz='0' iyz='0'/></inertial></link>"
+            "<joint name='j1' type='revolute'><parent link='base'/><child link='l1'/><axis xyz='0 0 0'/>"
+            "<limit effort='10' velocity='1' lower='-1' upper='1'/></joint></robot>")
+    with pytest.raises(ValueError, match="j1"):
+        build_robot(urdf)
+
+
+def test_scenario_of_a_params_file_is_what_the_nodes_run() -> None:
+    scenario = Scenario.from_params_file(PARAMS_DIR / "example4.yaml")
+    q0, dq0 = scenario.sim.initial_state()
+    np.testing.assert_array_equal(q0, Q0_TWO_LINK)
+    np.testing.assert_array_equal(dq0, [0.0, 0.0])
+    sim = SimConfig.from_values(load_params_file(PARAMS_DIR / "example4.yaml")[1])
+    assert sim.resolved()["q0"] == tuple(build_robot("two_link").home.tolist())
+    assert scenario.sim.n_sub == 10 and scenario.sim.dt_control == 1e-3
