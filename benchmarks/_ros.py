@@ -9,8 +9,8 @@ project's node with the chosen executor loop - the nodes themselves are not modi
 - ``events``: the node's own ``main`` (``ptsmc_ros.runtime.process.run_node``: rclpy's experimental
   EventsExecutor in a ``spin_once(timeout_sec=0.1)`` loop; its ``spin()`` never runs a Python
   callback in rclpy 7.1.6, see :func:`spin`), what the console scripts run;
-- ``single``: a SingleThreadedExecutor in the same ``spin_once`` loop (the nodes' loop before
-  issue 6; ``PTSMC_EXECUTOR=single`` selects it in the console scripts too);
+- ``single``: a SingleThreadedExecutor in the same ``spin_once`` loop (the nodes' earlier loop;
+  ``PTSMC_EXECUTOR=single`` selects it in the console scripts too);
 - ``spin``: a SingleThreadedExecutor's ``spin()`` (no timeout: no timer per wait).
 
 ``--code DIR`` puts DIR first on ``sys.path``: its ``ptsmc_ros`` / ``sim_robot_node`` packages

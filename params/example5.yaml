@@ -61,7 +61,7 @@ ptsmc_controller:
     b1_hat_init: [0.0]
     # initial estimate b2_hat(0) (eq. 28); per joint or one for all; >= 0
     b2_hat_init: [0.0]
-    # floor on sqrt(abs(s_a)) in the adaptive weight abs(e2)/sqrt(abs(s_a)) (guard of spec section 4); [1e-12, 1000]
+    # floor on sqrt(abs(s_a)) in the adaptive weight abs(e2)/sqrt(abs(s_a)) (the guard of eq. 28); [1e-12, 1000]
     sqrt_sa_min: 1.0e-06
     # leakage rate pulling the estimates back to their initial values (0 = the paper's laws) [1/s]; >= 0
     leakage: 0.0

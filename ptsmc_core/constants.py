@@ -1,4 +1,4 @@
-"""Time constants of Lemmas 1 and 2 (spec §1).
+"""Time constants of Lemmas 1 and 2 (docs/equations.md#lemma-constants).
 
 All formulas carry the paper's names; ``Γ`` is :func:`math.gamma`.
 """
@@ -41,5 +41,5 @@ def gamma2(alpha2: float, beta2: float, p2: float, q2: float, Tc2: float) -> flo
 
 
 def c1(gamma1_: float, Tc1: float) -> float:
-    """c1 = 2 γ1² / Tc1² (eq. 13 and Appendix B; spec §2 on the factor 2)."""
+    """c1 = 2 γ1² / Tc1² (eq. 13 and Appendix B; docs/equations.md#factor-2-in-c1)."""
     return 2.0 * gamma1_**2 / Tc1**2

@@ -1,4 +1,4 @@
-"""Theorem 1's law (eq. 13-15) against the spec's test values and its theory."""
+"""Theorem 1's law (eq. 13-15) against the test values of docs/equations.md#test-values and its theory."""
 from __future__ import annotations
 
 import math
@@ -15,7 +15,7 @@ from ptsmc_core.control_law import ETA_MAX
 EX1 = PTSMCParams(**EXAMPLE1_PARAMS)
 EX3 = PTSMCParams(**EXAMPLE3_PARAMS)
 
-# spec §2: params, x1, x2, k, s_a, s, u (independent implementation)
+# docs/equations.md#test-values: params, x1, x2, k, s_a, s, u (independent implementation)
 SPEC_VALUES = [
     (EX1, 1.0, 0.0, 0.0, 168.446148, 12.9786805, -47.511798),
     (EX1, 1.0, -2.0, 0.0, 164.446148, 10.8236558, -18.5363554),

@@ -96,7 +96,8 @@ def test_perfect_model_error_is_the_double_integrator(true_arm):
 
 def test_example3_settling_and_torque(true_arm, nominal_arm):
     """Theorem 2 on Example 3 (boundary layer on both terms): ts ≈ 0.80 / 0.99 s
-    (spec §2/§8), within Tc1 + Tc2, torques of the order of the paper's."""
+    (docs/equations.md#factor-2-in-c1, docs/metrics.md#table-2), within Tc1 + Tc2, torques of the order
+    of the paper's."""
     run = example3_run(PTSMCController(nominal_arm, P3, *B), true_arm, 2.5)
     ts = settling_times(run)
     assert ts == pytest.approx([0.80, 0.99], abs=0.02)
@@ -287,7 +288,7 @@ def test_nftsmc_law(nominal_arm):
     rho = np.linalg.norm(np.linalg.inv(M0), 2) * (12.0 + 2.2 * np.linalg.norm(q) + 2.8 * dq @ dq)
     v = (-F - (1.0 + g1 * np.abs(e) ** (g1 - 1)) * np.sign(de) * np.abs(de) ** (2 - g2) / g2
          - 2.0 * s - (rho + 1.0) * s / np.linalg.norm(s))
-    np.testing.assert_allclose(tau, M0 @ v, rtol=1e-10)  # spec 7a: τ = M0 v
+    np.testing.assert_allclose(tau, M0 @ v, rtol=1e-10)  # NFTSMC: τ = M0 v
 
 
 def test_fixed_tsmc_psi_continuous_and_law(nominal_arm):
@@ -308,7 +309,7 @@ def test_fixed_tsmc_psi_continuous_and_law(nominal_arm):
         - (12 + 12 * np.linalg.norm(dq)) * np.sign(s)
     M0 = nominal_arm.mass_matrix(q)
     F = -np.linalg.solve(M0, nominal_arm.nonlinear_effects(q, dq))
-    np.testing.assert_allclose(tau, M0 @ (v - F), rtol=1e-10)  # spec 7b: τ = M0 (v - F)
+    np.testing.assert_allclose(tau, M0 @ (v - F), rtol=1e-10)  # Fixed TSMC: τ = M0 (v - F)
 
 
 def test_sopsmc_integral_state(nominal_arm):

@@ -1,4 +1,4 @@
-"""The four Figure-2 baselines (spec §6) and the Example 2 reproduction.
+"""The four Figure-2 baselines (docs/equations.md#second-order-baselines) and the Example 2 reproduction.
 
 Expected values come from an independent evaluation of the spec formulas,
 simplified by hand for the Figure-2 parameters (p = 1/2 exponentials written
@@ -100,7 +100,7 @@ ALDANA_LOPEZ = [  # (x1, x2, σ_a, σ, u)
 
 def test_aldana_lopez_gammas():
     c = AldanaLopez2019()
-    assert c.gamma1 == pytest.approx(3.708149, abs=1e-6)  # spec §6b
+    assert c.gamma1 == pytest.approx(3.708149, abs=1e-6)  # docs/equations.md#aldana-lopez-2019
     assert c.gamma2 == pytest.approx(4.922154, abs=1e-6)
     assert c.gamma1 == pytest.approx(lemma2_gamma_quad(4.0, 0.25, 1.0, 3.0, 0.5), rel=1e-9)
     assert c.gamma2 == pytest.approx(lemma2_gamma_quad(4.0, 0.25, 0.5, 1.1, 1.2), rel=1e-9)

@@ -1,6 +1,6 @@
 """Second-order controllers for x1' = x2, x2' = u + Δ (Examples 1-2).
 
-One interface for the proposed law (Theorem 1) and the baselines of spec §6:
+One interface for the proposed law (Theorem 1) and the baselines (docs/equations.md#second-order-baselines):
 a controller is a pure function of (t, x1, x2, z) where z holds its own
 integral states (``n_aux`` of them, e.g. SOPSMC's ξ), so adaptive ODE solvers
 can integrate plant and controller together.

@@ -1,17 +1,17 @@
-"""The four second-order baselines of Example 2 / Figure 2 (spec §6).
+"""The four second-order baselines of Example 2 / Figure 2 (docs/equations.md#second-order-baselines).
 
 Plant x1' = x2, x2' = u + Δ, designed for the same predefined time Tc = 2:
 
-- :class:`SanchezTorres2018` — §6a, ref 18 (structure inferred, medium confidence);
-- :class:`AldanaLopez2019` — §6b, ref 19;
-- :class:`SOPSMC` — §6c, ref 20, reconstructed (integral state ξ);
-- :class:`IntegralSMC` — §6d, ref 38, reconstructed placeholder (integral state σ_I).
+- :class:`SanchezTorres2018` — ref 18 (structure inferred, medium confidence);
+- :class:`AldanaLopez2019` — ref 19;
+- :class:`SOPSMC` — ref 20, reconstructed (integral state ξ);
+- :class:`IntegralSMC` — ref 38, reconstructed placeholder (integral state σ_I).
 
 Each implements the :class:`~.second_order.SecondOrderController` protocol
 with scalar ``math`` (floats in, floats out): the simulator calls ``u`` about
 10^5 times per run.
 
-Numerics (spec §5), shared by all four laws:
+Numerics (docs/numerics.md#hazards), shared by all four laws:
 
 - every output is finite for every finite input: states are clamped to a
   range where the formulas stay in double range, exp(|x|^p) terms are
@@ -92,7 +92,7 @@ def _clip(x: float, lim: float) -> tuple[float, bool]:
 
 # --------------------------------------------------------------------------- 6a
 def phi_exp(x: float, p: float, T: float, log_cap: float = LOG_U_MAX) -> tuple[float, bool]:
-    """Φ_p(x; T) = (1/(p T)) exp(|x|^p) sig(x, 1-p) (spec §6a), in log form:
+    """Φ_p(x; T) = (1/(p T)) exp(|x|^p) sig(x, 1-p) (docs/equations.md#sanchez-torres-2018), in log form:
     log|Φ| = |x|^p + (1-p) log|x| - log(p T), capped at ``log_cap``.
     x' = -Φ_p(x; T) settles in T (1 - exp(-|x0|^p))."""
     if x == 0.0:
@@ -105,7 +105,8 @@ def phi_exp(x: float, p: float, T: float, log_cap: float = LOG_U_MAX) -> tuple[f
 
 @dataclass
 class SanchezTorres2018(Stateless):
-    """Spec §6a (ref 18; structure inferred, medium confidence)::
+    """Sánchez-Torres et al. 2018 (docs/equations.md#sanchez-torres-2018; ref 18; structure inferred,
+    medium confidence)::
 
         Φ_p(x; T) = (1/(p T)) exp(|x|^p) sig(x, 1-p)
         Ψ(x1)     = (1/(p1 Tc1))² exp(2|x1|^p1) (p1|x1|^p1 + 1 - p1) |x1|^(1-2p1)
@@ -146,7 +147,7 @@ class SanchezTorres2018(Stateless):
         return math.exp(min(log_psi, LOG_U_MAX)), log_psi > LOG_U_MAX
 
     def surface(self, x1: float, x2: float) -> tuple[float, float, bool]:
-        """(σ, σ_a, clamped) of §6a."""
+        """(σ, σ_a, clamped) of this law."""
         x2, sat2 = _clip(x2, X2_MAX)
         ph, sat1 = phi_exp(x1, self.p1, self.Tc1, _LOG_PHI_MAX)
         s_a = x2 * abs(x2) + 2.0 * ph * abs(ph)  # σ_a = sig(x2,2) + 2 Φ_p1|Φ_p1|
@@ -158,7 +159,7 @@ class SanchezTorres2018(Stateless):
         reach, sat_r = phi_exp(sigma, self.p2, self.Tc2)  # Φ_p2(σ; Tc2)
         psi, sat_p = self.psi(x1)
         d = min(abs(x2), X2_MAX) + math.sqrt(abs(s_a))
-        u, sat_u = _cap(-reach - (self.k + 2.0 * psi) * _switch(sigma, d, self.phi))  # u of §6a
+        u, sat_u = _cap(-reach - (self.k + 2.0 * psi) * _switch(sigma, d, self.phi))
         return u, sat or sat_r or sat_p or sat_u
 
 
@@ -172,7 +173,7 @@ def _log_pow_sum(a: float, p: float, b: float, q: float, log_x: float) -> float:
 
 @dataclass
 class AldanaLopez2019(Stateless):
-    """Spec §6b (ref 19)::
+    """Aldana-López et al. 2019 (docs/equations.md#aldana-lopez-2019; ref 19)::
 
         γ1 = Lemma-2 γ(α1, β1, p1, q1, 1/2),  γ2 = Lemma-2 γ(α2, β2, p2, q2, k2)
         σ  = x2 + sig(sig(x2, 2) + c1 (α1 sig(x1, p1) + β1 sig(x1, q1)), 1/2)
@@ -214,7 +215,7 @@ class AldanaLopez2019(Stateless):
         self._x1_max = max(1.0, (1e280 / (self.c1 * (self.alpha1 + self.beta1))) ** (1.0 / self.q1))
 
     def surface(self, x1: float, x2: float) -> tuple[float, float, bool]:
-        """(σ, σ_a, clamped) of §6b."""
+        """(σ, σ_a, clamped) of this law."""
         x1, sat1 = _clip(x1, self._x1_max)
         x2, sat2 = _clip(x2, X2_MAX)
         a1 = abs(x1)
@@ -239,13 +240,13 @@ class AldanaLopez2019(Stateless):
             self.alpha1 * self.p1 * a1 ** (self.p1 - 1.0) + self.beta1 * self.q1 * a1 ** (self.q1 - 1.0)
         )
         d = min(abs(x2), X2_MAX) + math.sqrt(abs(s_a))
-        u, sat_u = _cap(-reach * _sign(sigma) - (comp + self.zeta) * _switch(sigma, d, self.phi))  # u of §6b
+        u, sat_u = _cap(-reach * _sign(sigma) - (comp + self.zeta) * _switch(sigma, d, self.phi))
         return u, sat or sat_r or sat_u
 
 
 # --------------------------------------------------------------------------- 6c
 def phi_tan(x: float, m: float, q: float, T: float) -> float:
-    """Φ_{m,q}(x; T) = (π/(2 q T)) (|x|^(1-q)/m + m |x|^(1+q)) sign(x) (spec §6c);
+    """Φ_{m,q}(x; T) = (π/(2 q T)) (|x|^(1-q)/m + m |x|^(1+q)) sign(x) (docs/equations.md#sopsmc-second-order);
     x' = -Φ settles in (2T/π) arctan(m |x0|^q) < T."""
     ax = abs(x)
     return math.copysign(math.pi / (2.0 * q * T) * (ax ** (1.0 - q) / m + m * ax ** (1.0 + q)), x)
@@ -253,7 +254,7 @@ def phi_tan(x: float, m: float, q: float, T: float) -> float:
 
 @dataclass
 class SOPSMC:
-    """Spec §6c (ref 20, SOPSMC; reconstructed, low confidence)::
+    """SOPSMC (docs/equations.md#sopsmc-second-order; ref 20; reconstructed, low confidence)::
 
         σ   = x2 + Φ_{m1,q1}(x1; Tc1)
         u_n = -Φ'_{m1,q1}(x1) x2 - Φ_{m2,q2}(σ; Tc2)
@@ -325,10 +326,10 @@ class SOPSMC:
 # --------------------------------------------------------------------------- 6d
 @dataclass
 class IntegralSMC:
-    """Spec §6d (ref 38, integral SMC; reconstructed placeholder, low confidence)::
+    """Integral SMC (docs/equations.md#integral-smc; ref 38; reconstructed placeholder, low confidence)::
 
         σ_I = x2 - x2(0) - ∫_0^t u_nom dτ      (integral state, σ_I(0) = 0)
-        u   = u_nom - k sign(σ_I),             u_nom = §6b with ζ = 0
+        u   = u_nom - k sign(σ_I),             u_nom = AldanaLopez2019's with ζ = 0
 
     σ_I' = (u + Δ) - u_nom. With Δ = 0 it coincides with 6b (σ_I ≡ 0); k = 0
     by default (Δ = 0 in Figure 2, as k = 0 / ζ = 0 in 6a-6c).

@@ -1,7 +1,7 @@
 """Example 2 / Figure 2: the proposed law against four predefined-time baselines.
 
 Double integrator x1' = x2, x2' = u with Δ = 0, from (x0, 0) for x0 = 10
-and 100, every controller designed for Tc = 2 (spec §6; parameters in
+and 100, every controller designed for Tc = 2 (docs/equations.md#second-order-baselines; parameters in
 :mod:`ptsmc_core.controllers.second_order_baselines`).
 
 Numerics:

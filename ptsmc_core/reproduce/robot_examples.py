@@ -1,6 +1,6 @@
 """Examples 3-6 and the Section 5 comparison (Figures 5-23, Table 2) on the robot models.
 
-Set-ups (paper Section 4-5, spec robot_models.md):
+Set-ups (paper Section 4-5, docs/models.md#setups):
 
 * Example 3 (Figures 5-8): two-link arm, true plant TWO_LINK_TRUE, nominal TWO_LINK_NOMINAL,
   ExponentialReference, Example 3 disturbance, q(0) = (-1, 0), dq(0) = 0, Theorem 2 with
@@ -18,7 +18,7 @@ Set-ups (paper Section 4-5, spec robot_models.md):
 Horizon: 5 s for every experiment (the figures' time axes are not in the extracted text; 5 s
 covers every controller's settling, the slowest being NFTSMC at ~3 s, plus a 1 s steady-state
 window after it). Fixed step 1e-4 s for control, plant (RK4) and log (the Example 3
-disturbance has a 100 Hz term; spec §5.6). Metrics: :mod:`ptsmc_core.metrics`.
+disturbance has a 100 Hz term; docs/numerics.md#step-sizes). Metrics: :mod:`ptsmc_core.metrics`.
 """
 from __future__ import annotations
 
@@ -66,7 +66,7 @@ PAPER_TABLE2: dict[str, list[dict[str, float | None]]] = {
                dict(ts=0.81, e_ss=6e-5, tau_max=1.14e4, iae=None, eci=None)],
 }
 #: Which paper row each measured controller is compared with. The paper's "proposed" row is
-#: matched by Theorem 2 (spec §8); the adaptive law is shown against the same row for reference.
+#: matched by Theorem 2 (docs/metrics.md#table-2); the adaptive law is shown against the same row for reference.
 PAPER_ROW = {"proposed": "proposed", "proposed_adaptive": "proposed", "fixed_tsmc": "fixed_tsmc",
              "nftsmc": "nftsmc", "sopsmc": "sopsmc"}
 METRIC_KEYS = ("ts", "e_ss", "tau_max", "iae", "eci")
@@ -331,7 +331,7 @@ _NOTES = (
     f"horizon {T_END:g} s (assumed: the figures' time axes are not in the extracted text; it covers the slowest "
     "controller's settling, ~3 s, plus the 1 s steady-state window)",
     f"fixed step {DT:g} s for control (zero-order hold), plant (RK4) and log",
-    "boundary layer s0 = 0.02 on both sig(s, 2 beta2 q2 - 3) and k sign(s) (spec section 3)",
+    "boundary layer s0 = 0.02 on both sig(s, 2 beta2 q2 - 3) and k sign(s) (docs/equations.md#boundary-layer)",
 )
 _EX3_DIST = "tau_d = (2 sin t + 0.5 sin 200 pi t, cos 2t + 0.5 sin 200 pi t)"
 _EX5_DIST = "tau_d = (10t, 10t) for t < 0.5 s, then (5 sin 20 pi t, 5 cos 20 pi t)"
@@ -418,7 +418,7 @@ def run_comparison(out_dir, *, t_end: float | None = None, progress=None) -> dic
     result = _result("comparison", runs, out, info, figures)
     result["notes"] = list(result.get("notes", [])) + [
         "the paper's 'proposed' row is compared with both Theorem 2 (proposed) and Theorem 3 (proposed_adaptive)",
-        "Fixed TSMC and SOPSMC are reconstructions (spec section 7): their labels say so",
+        "Fixed TSMC and SOPSMC are reconstructions (docs/equations.md#robot-baselines): their labels say so",
     ]
     result["paper_table2"] = PAPER_TABLE2
     result["paper_row"] = PAPER_ROW

@@ -3,7 +3,7 @@
 Each kernel runs the paper's per-joint formulas for all joints in one call and writes
 its outputs into rows of ``out``; the law itself is :func:`ptsmc_core.control_law._law`,
 the same source the interpreter runs, with the compiled scalar operations. Profile
-(issue 6): per-joint Python floats cost ~1.5 us per law call plus loop overhead; one
+(measured): per-joint Python floats cost ~1.5 us per law call plus loop overhead; one
 kernel call costs less than one interpreted law call.
 
 ``x`` rows: q, dq, q_d, dq_d, ddq_d (the controller stacks them); ``cv``: the law's

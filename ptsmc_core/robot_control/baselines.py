@@ -1,4 +1,4 @@
-"""Robot baselines of the paper's comparison (spec §7, Table 1 gains).
+"""Robot baselines of the paper's comparison (docs/equations.md#robot-baselines, Table 1 gains).
 
 All use e = q - q_d, de = dq - dq_d and the nominal model. With
 F = -M0^-1 (C0 dq + G0) - ddq_d the error dynamics are dde = M0^-1 τ + F + D,
@@ -43,7 +43,7 @@ def _merge(obj: object, names: tuple[str, ...], gains: dict[str, float],
 
 
 class NFTSMCController(NominalModelController):
-    """Nonsingular fast terminal SMC (Yang & Yang 2011; spec 7a, unit gains,
+    """Nonsingular fast terminal SMC (Yang & Yang 2011; docs/equations.md#nftsmc, unit gains,
     Γ1, Γ2 read as the exponents γ1, γ2)::
 
         s = e + sig(e, γ1) + sig(de, γ2)
@@ -98,7 +98,7 @@ class NFTSMCController(NominalModelController):
 
 
 class FixedTSMCController(NominalModelController):
-    """Fixed-time terminal SMC after Su, Zheng, Mercorelli 2020 (spec 7b,
+    """Fixed-time terminal SMC after Su, Zheng, Mercorelli 2020 (docs/equations.md#fixed-tsmc,
     reconstructed)::
 
         ā = max(|e|, δ), W = ā^p + ā^q
@@ -167,7 +167,7 @@ class FixedTSMCController(NominalModelController):
 
 
 def phi(x: np.ndarray, m: float, q: float, T: float) -> np.ndarray:
-    """Φ_{m,q}(x; T) = (π/(2qT)) (|x|^(1-q)/m + m |x|^(1+q)) sign(x) (spec 6c)."""
+    """Φ_{m,q}(x; T) = (π/(2qT)) (|x|^(1-q)/m + m |x|^(1+q)) sign(x) (docs/equations.md#sopsmc-second-order)."""
     a = np.abs(x)
     return (math.pi / (2.0 * q * T)) * (a ** (1.0 - q) / m + m * a ** (1.0 + q)) * np.sign(x)
 
@@ -180,7 +180,7 @@ def dphi(x: np.ndarray, m: float, q: float, T: float) -> np.ndarray:
 
 class SOPSMCController(NominalModelController):
     """Second-order predefined-time SMC after Jiménez-Rodríguez et al. 2017
-    (spec 6c per joint, reconstructed)::
+    (docs/equations.md#sopsmc-robot, per joint, reconstructed)::
 
         σ   = e2 + Φ_{m1,q1}(e1; Tc1)
         u_n = -Φ'_{m1,q1}(e1) e2 - Φ_{m2,q2}(σ; Tc2)

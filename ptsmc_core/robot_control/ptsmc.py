@@ -1,6 +1,6 @@
 """The paper's robot controllers: Theorem 2 (eq. 24-26) and Theorem 3 (eq. 27-28).
 
-Per joint i, with e1 = q - q_d, e2 = dq - dq_d (spec §3), u_i is the law of
+Per joint i, with e1 = q - q_d, e2 = dq - dq_d (docs/equations.md#error-convention), u_i is the law of
 :func:`ptsmc_core.control_law.control_law` with switching gain k_i, and
 
     τ = M0(q) (u + ddq_d) + C0(q, dq) dq + G0(q)  = B^-1 (u - F)   (26)/(27), B = M0^-1, F of (23)

@@ -103,7 +103,7 @@ ROBOT_GAINS_SCHEMA = Schema.of(
         _f(
             "sqrt_sa_min",
             1e-6,
-            "floor on sqrt(abs(s_a)) in the adaptive weight abs(e2)/sqrt(abs(s_a)) (guard of spec section 4)",
+            "floor on sqrt(abs(s_a)) in the adaptive weight abs(e2)/sqrt(abs(s_a)) (the guard of eq. 28)",
             Interval(1e-12, 1e3),
             group="adaptive",
         ),
@@ -122,7 +122,7 @@ ROBOT_GAINS_SCHEMA = Schema.of(
             group="adaptive",
             inf_means="no projection (the paper's laws)",
         ),
-        # NFTSMC (spec 7a, Yang & Yang 2011)
+        # NFTSMC (Yang & Yang 2011; docs/equations.md#nftsmc)
         _f(
             "nftsmc_gamma1",
             TABLE1["nftsmc"]["nftsmc_gamma1"],
@@ -147,7 +147,7 @@ ROBOT_GAINS_SCHEMA = Schema.of(
             "NFTSMC uncertainty bound, norm(dq)^2 coefficient",
             group="nftsmc",
         ),
-        # Fixed TSMC (spec 7b, reconstructed)
+        # Fixed TSMC (reconstructed; docs/equations.md#fixed-tsmc)
         _f(
             "fixed_tsmc_delta",
             TABLE1["fixed_tsmc"]["fixed_tsmc_delta"],
@@ -213,7 +213,7 @@ ROBOT_GAINS_SCHEMA = Schema.of(
             "Fixed TSMC: switching gain, norm(dq) coefficient",
             group="fixed_tsmc",
         ),
-        # SOPSMC (spec 7c = 6c per joint, reconstructed)
+        # SOPSMC (reconstructed, per joint; docs/equations.md#sopsmc-robot)
         _f("sopsmc_k", TABLE1["sopsmc"]["sopsmc_k"], "SOPSMC: switching gain k on sign(xi)", group="sopsmc"),
         _f(
             "sopsmc_Tc0",

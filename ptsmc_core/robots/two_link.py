@@ -65,7 +65,8 @@ def build_two_link(
 def two_link_closed_form(
     params: TwoLinkParams, q: ArrayLike, dq: ArrayLike
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(M, C, C dq, G) from the spec's closed form; a test oracle, not used by controllers."""
+    """(M, C, C dq, G) from the closed form of docs/models.md#two-link-closed-form; a test oracle,
+    not used by controllers."""
     p = params
     q1, q2 = q
     dq1, dq2 = dq

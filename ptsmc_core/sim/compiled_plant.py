@@ -2,14 +2,14 @@
 
 The plant side of the closed loop calls forward dynamics four times per RK4 step; through
 Pinocchio's Python bindings each call costs ~0.8 us plus the interpreted RK4 arithmetic
-(~25 us per step for the two-link arm, issue 6 profile). This module runs the whole RK4
+(~25 us per step for the two-link arm, measured). This module runs the whole RK4
 step, ABA included, in one compiled call, for kinematic trees of 1-DOF revolute and
 prismatic joints (every built-in robot; anything else uses Pinocchio).
 
 Conventions follow Pinocchio: spatial vectors are (linear; angular) in the joint frame,
 ``liMi = jointPlacement * joint motion``, rotor inertia ``armature`` added to the
 articulated inertia of its joint, gravity ``model.gravity``; no damping or friction (as
-``pinocchio.aba``). ``tests/test_compiled_plant.py`` checks ABA against ``pinocchio.aba``
+``pinocchio.aba``). ``tests/test_compiled.py`` checks ABA against ``pinocchio.aba``
 and the RK4 step against the interpreted one.
 """
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Integrators: fixed-step RK4 and a time-rescaled adaptive Dormand-Prince.
 
 ``dopri_rescaled`` integrates y' = f(t, y) in the rescaled time τ with
-dt/dτ = 1/(1 + |f|) (spec §5.4): the state moves at bounded speed in τ, so
+dt/dτ = 1/(1 + |f|) (docs/numerics.md#time-rescaled-integration): the state moves at bounded speed in τ, so
 the huge initial |u| of Examples 1-2 costs a few hundred steps. A floor
 ``h_min`` on the step *in t* keeps step control from stalling on the
 non-Lipschitz sliding manifold (sig(s, 1/2) chatters with amplitude

@@ -2,7 +2,7 @@
 
 Example 1 is extremely stiff at the start (|u(0)| ~ 1e22 at x0 = 20; the exp
 term overflows for x0 >= 100): fixed-step RK4 diverges and plain RK45 fails
-(spec §5.4). :func:`simulate_second_order` uses the time-rescaled adaptive
+(docs/numerics.md#time-rescaled-integration). :func:`simulate_second_order` uses the time-rescaled adaptive
 Dormand-Prince of :mod:`.integrators` with the log-domain control law.
 """
 from __future__ import annotations
