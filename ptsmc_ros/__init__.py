@@ -1,10 +1,11 @@
 """The ROS 2 layer: the controller node, the runtime both node processes share, the ``ptsmc`` CLI
 and the demo.
 
-Importing this package keeps DDS discovery on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=
-LOCALHOST``) unless the caller chose a range; every module that imports rclpy lives below it, so
-the default is in place before rclpy is loaded.
+Importing this package keeps DDS on this machine (see :mod:`ptsmc_ros.runtime.isolation`: with
+the default ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, loopback and shared memory only) unless
+the user chose otherwise; every module that imports rclpy lives below it, so this is in place
+before rclpy is loaded.
 """
-import os
+from ptsmc_ros.runtime import isolation as _isolation
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+_isolation.apply()

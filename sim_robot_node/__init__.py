@@ -1,8 +1,8 @@
 """``sim_robot_node``: the simulated robot (Pinocchio plant) as a ROS 2 node.
 
-Importing this package keeps DDS discovery on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=
-LOCALHOST``) unless the caller chose a range, before rclpy is loaded.
+Importing this package keeps DDS on this machine (see :mod:`ptsmc_ros.runtime.isolation`), before
+rclpy is loaded.
 """
-import os
+from ptsmc_ros.runtime import isolation as _isolation
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+_isolation.apply()

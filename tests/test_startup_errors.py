@@ -22,6 +22,7 @@ from typing import NamedTuple
 import pytest
 
 from ptsmc_core.scenario import PARAMS_DIR
+from ptsmc_ros.runtime import isolation
 from ptsmc_ros.runtime.process import ERROR_LINE_MAX
 from support.ros import BIN, ENV, REPO, SIM, Probe, get, interrupt, logs, nodes, ptsmc_all
 
@@ -227,18 +228,22 @@ SHOW_RANGE = (
     "    import ptsmc_ros.demo\n"
     "else:\n"
     "    entry_points(group='console_scripts')[name].load()  # what the console script imports\n"
-    "print(os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '<unset>'))\n"
+    "range = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '<unset>')\n"
+    "print(range, bool(os.environ.get('PTSMC_LOOPBACK_PROFILE')))\n"
 )
 
 
 def _env_without_range(**extra: str) -> dict[str, str]:
-    env = {k: v for k, v in ENV.items() if k != "ROS_AUTOMATIC_DISCOVERY_RANGE"}
-    return {**env, **extra}
+    """The test environment as a user's shell would be: no discovery range, no profile of ours."""
+    ours = ("ROS_AUTOMATIC_DISCOVERY_RANGE", isolation.MARK_ENV, isolation.PROFILE_ENV, "SKIP_DEFAULT_XML_FILE")
+    return {**{k: v for k, v in ENV.items() if k not in ours}, **extra}
 
 
 def test_entry_points_default_to_localhost_and_respect_the_user() -> None:
     """Each entry point's module, imported as its console script does, with the variable unset
-    sees LOCALHOST; with SUBNET (a user's multi-host choice) it keeps SUBNET. No node is created."""
+    puts itself on loopback (the Fast DDS profile, with rmw's own range SYSTEM_DEFAULT, see
+    ptsmc_ros.runtime.isolation); with SUBNET (a user's multi-host choice) it keeps SUBNET and no
+    profile. No node is created."""
     runs = {(name, given): subprocess.Popen(
                 [sys.executable, "-c", SHOW_RANGE, name], cwd=REPO, text=True, stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE,
@@ -247,7 +252,8 @@ def test_entry_points_default_to_localhost_and_respect_the_user() -> None:
     for (name, given), proc in runs.items():
         stdout, stderr = proc.communicate(timeout=60)
         assert proc.returncode == 0, stderr
-        assert stdout == f"{given or 'LOCALHOST'}\n", (name, given, stdout, stderr)
+        expected = "SUBNET False" if given else "SYSTEM_DEFAULT True"
+        assert stdout == f"{expected}\n", (name, given, stdout, stderr)
 
 
 def test_nodes_started_without_the_variable_run_on_localhost(tmp_path: Path) -> None:
@@ -259,7 +265,8 @@ def test_nodes_started_without_the_variable_run_on_localhost(tmp_path: Path) -> 
             argv = [str(BIN / exe), "--ros-args", "--params-file", EXAMPLE]
             procs.append((exe, log, subprocess.Popen(argv, cwd=REPO, env=_env_without_range(),
                                                       stdout=log.open("w"), stderr=subprocess.STDOUT)))
-        line = f"discovery: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, ROS_DOMAIN_ID={ENV['ROS_DOMAIN_ID']}"
+        line = (f"discovery: LOCALHOST (loopback and shared memory only; Fast DDS profile "
+                f"{isolation.LOOPBACK_PROFILE}), ROS_DOMAIN_ID={ENV['ROS_DOMAIN_ID']}")
         deadline = time.monotonic() + 60.0
         while not all(line in log.read_text() for _, log, _ in procs):
             assert time.monotonic() < deadline, [log.read_text() for _, log, _ in procs]

@@ -148,7 +148,7 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
         for name, executable, overrides in (
                 (CONTROLLER_NODE, "ptsmc_controller", ()),
                 (SIM_NODE, "sim_robot_node", (f"duration:={duration!r}", "start_paused:=true"))):
-            env = {**os.environ, PUBLISH_COUNTS_ENV: str(count_files[name]), **fastdds_env(out)}
+            env = {**os.environ, PUBLISH_COUNTS_ENV: str(count_files[name]), **fastdds_env()}
             # own session: a terminal's Ctrl-C reaches the demo only, which stops the nodes in order
             processes[name] = subprocess.Popen(node_command(executable, params_file, *overrides), env=env,
                                                stdout=logs[name], stderr=subprocess.STDOUT, start_new_session=True)

@@ -10,6 +10,8 @@ import time
 from collections.abc import Mapping
 from pathlib import Path
 
+from ptsmc_ros.runtime import isolation
+
 #: Wall time for the nodes to exit after SIGINT before they are killed.
 STOP_TIMEOUT = 10.0
 
@@ -20,27 +22,17 @@ def node_command(executable: str, params_file: Path, *overrides: str) -> list[st
     return [str(Path(sys.executable).parent / executable), "--ros-args", "--params-file", str(params_file), *extra]
 
 
-#: Fast DDS repairs a sample a slow reader missed (e.g. a full shared-memory queue) when the
-#: writer's next heartbeat arrives: every 3 s by default, longer than the recorder's drain after
-#: an interrupt. The demo's nodes send one every 50 ms (a writer-side time, not a ROS QoS).
-FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <data_writer profile_name="ptsmc_demo_writer" is_default_profile="true">
-    <times>
-      <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
-    </times>
-  </data_writer>
-</profiles>
-"""
-
-
-def fastdds_env(out: Path) -> dict[str, str]:
-    """Environment for the nodes: the profile above, unless the user gave one."""
-    if os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE"):
+def fastdds_env() -> dict[str, str]:
+    """Environment for the nodes: writers announce a heartbeat every 50 ms instead of Fast DDS's 3 s
+    (a sample a slow reader missed, e.g. from a full shared-memory queue, is repaired when the
+    writer's next heartbeat arrives: within the recorder's drain after an interrupt). On loopback
+    (the default) in the loopback profile's variant; with the user's own Fast DDS profile, nothing."""
+    if isolation.in_effect():
+        path = str(isolation.PROFILES / "loopback_heartbeat.xml")
+        return {isolation.PROFILE_ENV: path, isolation.MARK_ENV: path}
+    if os.environ.get(isolation.PROFILE_ENV) or os.environ.get(isolation.PROFILE_ENV_3X):
         return {}
-    path = out / "fastdds_profile.xml"
-    path.write_text(FASTDDS_PROFILE)
-    return {"FASTRTPS_DEFAULT_PROFILES_FILE": str(path)}
+    return {isolation.PROFILE_ENV: str(isolation.PROFILES / "heartbeat.xml")}
 
 
 def interrupt_all(processes: Mapping[str, subprocess.Popen]) -> None:

@@ -30,6 +30,7 @@ from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
 from ptsmc_core.scenario import ConfigError, params_yaml
+from ptsmc_ros.runtime import isolation
 
 #: A start-up error is one line of at most this many characters (longer reasons are cut with "...").
 ERROR_LINE_MAX = 400
@@ -179,9 +180,9 @@ def count_publishes() -> dict[Publisher, int]:
 
 
 def discovery_settings() -> str:
-    """The DDS discovery environment of this process, as logged at start."""
-    names = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_DOMAIN_ID")
-    return ", ".join(f"{name}={os.environ[name]}" for name in names if os.environ.get(name))
+    """Where this process's DDS traffic can go, as logged at start."""
+    where = isolation.status or f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}"
+    return f"{where}, ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}"
 
 
 def _report_publishes(node: Node, counts: Mapping[Publisher, int]) -> None:
@@ -257,6 +258,11 @@ def run_node(node_name: str, make_node: Callable[[], Node], args: list[str] | No
     except ConfigError as exc:
         rclpy.try_shutdown()
         exit_on_config_error(node_name, exc)
+    exposed = isolation.check_sockets()
+    if exposed:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        exit_on_config_error(node_name, exposed)
     node.get_logger().info(f"discovery: {discovery_settings()}")
     if no_section:
         node.get_logger().warn(no_section)
