@@ -7,6 +7,7 @@ pick one by name (for parameters).
 """
 from __future__ import annotations
 
+import bisect
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
@@ -196,6 +197,26 @@ class Window(Term):
         if self._zeros is None:
             self._zeros = np.zeros(np.shape(self.term(self.t_start)))
         return self._zeros
+
+
+class PiecewiseConstant(Term):
+    """``values[k]`` on [edges[k], edges[k + 1]), 0 before edges[0] and from edges[-1] on (a
+    sequence of pulses; evaluated by bisection, so its cost does not grow with the pulses)."""
+
+    def __init__(self, edges: Sequence[float], values: np.ndarray) -> None:
+        self.edges = [float(e) for e in edges]
+        self.values = np.asarray(values, dtype=float)
+        if len(self.edges) != self.values.shape[0] + 1 or any(b < a for a, b in zip(self.edges, self.edges[1:])):
+            raise ValueError("edges must be non-decreasing, one more than the values")
+        self._zeros = np.zeros(self.values.shape[1:])
+
+    @property
+    def t_end(self) -> float:
+        return self.edges[-1]
+
+    def __call__(self, t: float) -> np.ndarray:
+        k = bisect.bisect_right(self.edges, t) - 1
+        return self.values[k] if 0 <= k < self.values.shape[0] else self._zeros
 
 
 def example3_disturbance() -> Sum:

@@ -72,7 +72,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from ptsmc_core.disturbances import Step, Window
+from ptsmc_core.disturbances import PiecewiseConstant
 from ptsmc_core.scenario import SIM_NODE, SIM_SCHEMA, SimConfig
 from ptsmc_core.sim.plant import PlantDiverged
 from ptsmc_ros.runtime.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, Status, fmt_stamp, no_events
@@ -86,6 +86,8 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 WATCHDOG_PERIOD = 0.01
 RESET_QUIET = 0.1  # lockstep: wall time between ~/reset and the new first state
 MAX_CATCH_UP = 10  # realtime: control periods integrated per timer tick at most
+MAX_EFFORT_POINTS = 10_000  # points per ~/apply_joint_effort message
+MAX_EFFORTS = 100  # run-time efforts (messages) active at once
 
 
 class SimRobot(Node):
@@ -99,7 +101,7 @@ class SimRobot(Node):
         self.robot = self.config.plant
         self.n = self.robot.nv
         self.joint_names = list(self.robot.joint_names)
-        self._runtime: list[Window] = []  # ~/apply_joint_effort
+        self._runtime: list[PiecewiseConstant] = []  # ~/apply_joint_effort, one term per message
         self._base = self.config.disturbance()  # the parameter's
         self.stepper = self.config.stepper(self._base)
         self._applied = self.params.version
@@ -168,8 +170,8 @@ class SimRobot(Node):
 
     def _disturbance(self, t: float) -> np.ndarray:
         total = self._base(t)
-        for window in self._runtime:
-            total = total + window(t)
+        for term in self._runtime:
+            total = total + term(t)
         return total
 
     # -- stepping -----------------------------------------------------------------------------
@@ -181,6 +183,7 @@ class SimRobot(Node):
     def _step(self, tau: np.ndarray) -> bool:
         """One control period with ``tau``; False (and paused) if the plant diverged."""
         self._refresh()
+        self._expire_efforts()
         applied, _ = self.stepper.clamp(tau)
         try:
             self.stepper.step(tau)
@@ -313,6 +316,12 @@ class SimRobot(Node):
             self._sync_disturbance()
             self.get_logger().info("run-time efforts cleared")
             return
+        if len(msg.points) > MAX_EFFORT_POINTS or len(self._runtime) >= MAX_EFFORTS:
+            self.get_logger().warn(
+                f"rejected ~/apply_joint_effort: {len(msg.points)} points (at most {MAX_EFFORT_POINTS} per message) "
+                f"with {len(self._runtime)} run-time efforts active (at most {MAX_EFFORTS}; an empty message "
+                "clears them)", throttle_duration_sec=1.0)
+            return
         unknown = [name for name in msg.joint_names if name not in self.joint_names]
         ends = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
         bad = unknown or len(set(msg.joint_names)) != len(msg.joint_names) or any(
@@ -322,22 +331,27 @@ class SimRobot(Node):
         if bad:
             self.get_logger().warn(
                 f"rejected ~/apply_joint_effort: joint_names must be distinct names from {self.joint_names}, each "
-                "point one finite effort per name, time_from_start increasing")
+                "point one finite effort per name, time_from_start increasing", throttle_duration_sec=1.0)
             return
         stamp = Time.from_msg(msg.header.stamp).nanoseconds * 1e-9
         start = stamp if stamp > 0.0 else self.stepper.t
         if len(ends) == 1 and ends[0] == 0.0:
             ends = [math.inf]
-        shift = 0.25 * self.stepper.dt / self.stepper.n_sub  # bounds off the RK stage times: no round-off ties
-        begin = start
-        for point, end in zip(msg.points, ends):
-            effort = np.zeros(self.n)
-            for name, value in zip(msg.joint_names, point.effort):
-                effort[self.joint_names.index(name)] = value
-            self._runtime.append(Window(Step(begin - shift, effort), begin - shift, start + end - begin))
-            begin = start + end
+        shift = 0.25 * self.stepper.dt / self.stepper.n_sub  # edges off the RK stage times: no round-off ties
+        columns = [self.joint_names.index(name) for name in msg.joint_names]
+        efforts = np.zeros((len(msg.points), self.n))
+        efforts[:, columns] = [list(p.effort) for p in msg.points]
+        self._runtime.append(PiecewiseConstant([start - shift] + [start + end - shift for end in ends], efforts))
         self._sync_disturbance()
-        self.get_logger().info(f"run-time effort on {list(msg.joint_names)} from t = {start:g} s until t = {begin:g} s")
+        self.get_logger().info(f"run-time effort on {list(msg.joint_names)} from t = {start:g} s "
+                               f"until t = {start + ends[-1]:g} s")
+
+    def _expire_efforts(self) -> None:
+        """Drop the run-time efforts that ended before the coming step."""
+        t = self.stepper.t
+        if self._runtime and min(term.t_end for term in self._runtime) <= t:
+            self._runtime = [term for term in self._runtime if term.t_end > t]
+            self._sync_disturbance()
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._refresh()

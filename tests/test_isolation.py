@@ -107,3 +107,17 @@ def test_another_host_sees_nothing_unless_the_user_opts_in(peer_namespace, tmp_p
     finally:
         popen.terminate()
         popen.wait(timeout=10)
+
+
+def test_apply_keeps_the_users_choices_and_recognises_its_own_profile() -> None:
+    env = {}
+    assert isolation.apply(env) and env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+    child = {**env, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}  # e.g. a test harness sets it again
+    assert isolation.apply(child) and child["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+    for user in ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}, {"ROS_STATIC_PEERS": "192.168.1.20"},
+                 {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}, {isolation.PROFILE_ENV: "/etc/my_profile.xml"},
+                 {**env, "ROS_STATIC_PEERS": "192.168.1.20"}):
+        given = dict(user)
+        assert not isolation.apply(given), user
+        assert given.get(isolation.PROFILE_ENV) in (None, "/etc/my_profile.xml", env.get(isolation.PROFILE_ENV))
+        assert given["ROS_AUTOMATIC_DISCOVERY_RANGE"] != "SYSTEM_DEFAULT" or user.get(isolation.MARK_ENV)

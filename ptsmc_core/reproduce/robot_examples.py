@@ -49,7 +49,7 @@ from ..robot_control.factory import make_controller
 from ..robots import RobotSpec, robot_pair
 from ..sim.loop import simulate_robot
 from ..sim.run import RobotRun
-from .plotting import new_figure, save
+from .plotting import new_figure, save, tc_line
 
 RRP_TITLE = "RRP stand-in A (SCARA-type)"
 COMPARISON_ORDER = ("proposed", "proposed_adaptive", "fixed_tsmc", "nftsmc", "sopsmc")
@@ -161,17 +161,9 @@ def _result(name: str, runs: dict[str, RobotRun], out: Path, info: dict[str, Any
 
 # ----------------------------------------------------------------------------- figures
 
-_UNITS_2 = ("rad", "rad")
-_UNITS_RRP = ("rad", "rad", "m")
-
-
-def _tc_line(ax, tc: float | None) -> None:
-    if tc is not None:
-        ax.axvline(tc, color="k", ls=":", lw=0.9, label=f"Tc1+Tc2 = {tc:g} s")
-
-
-def _joint_units(run: RobotRun) -> tuple[str, ...]:
-    return _UNITS_RRP if run.nv == 3 else ("rad",) * run.nv
+def _joint_units(run: RobotRun) -> list[tuple[str, str]]:
+    """(position unit, effort unit) per joint, from the run's plant."""
+    return [tuple(u) for u in run.metadata["plant"]["joint_units"]]
 
 
 def _fig_tracking(run: RobotRun, what: str, title: str, path: Path, tc: float | None) -> Path:
@@ -182,10 +174,10 @@ def _fig_tracking(run: RobotRun, what: str, title: str, path: Path, tc: float | 
     actual, desired = (run.q, run.q_d) if what == "q" else (run.dq, run.dq_d)
     sym = "q" if what == "q" else "dq"
     for j, ax in enumerate(axes):
-        unit = _joint_units(run)[j] + ("" if what == "q" else "/s")
+        unit = _joint_units(run)[j][0] + ("" if what == "q" else "/s")
         ax.plot(run.t, desired[:, j], "r--", lw=1.2, label=f"{sym}_d{j + 1}")
         ax.plot(run.t, actual[:, j], "b-", lw=1.0, label=f"{sym}{j + 1}")
-        _tc_line(ax, tc)
+        tc_line(ax, tc)
         ax.set_ylabel(f"{sym}{j + 1} ({unit})")
         ax.legend(fontsize=7, loc="best")
     axes[-1].set_xlabel("t (s)")
@@ -197,12 +189,14 @@ def _fig_errors(run: RobotRun, title: str, path: Path, tc: float | None) -> Path
     """Figure 7 style: e per joint (linear) and |e| on a log axis (the zoom)."""
     fig, (ax1, ax2) = new_figure(2, sharex=True, height=2.6)
     for j in range(run.nv):
-        line, = ax1.plot(run.t, run.e[:, j], lw=1.0, label=f"e{j + 1}")
-        ax2.semilogy(run.t, np.maximum(np.abs(run.e[:, j]), 1e-14), lw=0.8, color=line.get_color(), label=f"|e{j + 1}|")
+        line, = ax1.plot(run.t, run.e[:, j], lw=1.0, label=f"joint {j + 1}")
+        ax2.semilogy(run.t, np.maximum(np.abs(run.e[:, j]), 1e-14), lw=0.8, color=line.get_color(),
+                     label=f"joint {j + 1}")
     for ax in (ax1, ax2):
-        _tc_line(ax, tc)
+        tc_line(ax, tc)
     ax2.axhline(M.TS_TOL, color="gray", ls="--", lw=0.8, label="1e-3 (ts threshold)")
-    ax1.set_ylabel("e = q - q_d" + (" (rad; m for q3)" if run.nv == 3 else " (rad)"))
+    units = sorted({u for u, _ in _joint_units(run)})
+    ax1.set_ylabel(f"e = q - q_d ({', '.join(units)})")
     ax2.set_ylabel("|e| (log)")
     ax2.set_xlabel("t (s)")
     ax1.legend(fontsize=7)
@@ -216,9 +210,9 @@ def _fig_torques(run: RobotRun, title: str, path: Path, tc: float | None) -> Pat
     fig, axes = new_figure(n, sharex=True, height=2.2)
     axes = axes if isinstance(axes, list) else [axes]
     for j, ax in enumerate(axes):
-        unit = "N" if (n == 3 and j == 2) else "N m"
+        unit = _joint_units(run)[j][1]
         ax.plot(run.t, run.tau[:, j], lw=0.6, label=f"tau{j + 1}")
-        _tc_line(ax, tc)
+        tc_line(ax, tc)
         ax.set_ylabel(f"tau{j + 1} ({unit})")
         ax.legend(fontsize=7)
     axes[-1].set_xlabel("t (s)")
@@ -233,7 +227,7 @@ def _fig_estimates(run: RobotRun, title: str, path: Path, tc: float | None) -> P
     for ax, name in zip(axes, names):
         for j in range(run.nv):
             ax.plot(run.t, run.estimates[name][:, j], lw=1.0, label=f"{name}_{j + 1}")
-        _tc_line(ax, tc)
+        tc_line(ax, tc)
         ax.set_ylabel(name)
         ax.legend(fontsize=7)
     axes[-1].set_xlabel("t (s)")
@@ -257,7 +251,7 @@ def _fig_compare(runs: dict[str, RobotRun], what: str, title: str, path: Path, t
                 ax.semilogy(run.t, np.maximum(np.abs(y), 1e-14), lw=0.8, label=label, zorder=z)
             else:
                 ax.plot(run.t, y, lw=0.7 if what == "tau" else 1.0, label=label, zorder=z)
-        _tc_line(ax, tc)
+        tc_line(ax, tc)
         ylab = {"q": f"q{j + 1} (rad)", "e": f"|e{j + 1}| (rad, log)", "de": f"de{j + 1} (rad/s)",
                 "tau": f"tau{j + 1} (N m)"}[what]
         ax.set_ylabel(ylab)

@@ -212,6 +212,15 @@ class RobotModel:
         return self._home
 
     @property
+    def joint_units(self) -> list[tuple[str, str]]:
+        """(position unit, effort unit) per joint: ("rad", "N m") revolute, ("m", "N") prismatic."""
+        units = []
+        for j in range(1, self.model.njoints):
+            prismatic = self.model.joints[j].shortname().startswith(("JointModelP", "JointModelPrismatic"))
+            units.append(("m", "N") if prismatic else ("rad", "N m"))
+        return units
+
+    @property
     def armature(self) -> np.ndarray:
         """Rotor inertia added to the diagonal of M (a copy of ``model.armature``)."""
         return np.array(self.model.armature, dtype=float)

@@ -143,7 +143,8 @@ def simulate_robot(
 
     meta: dict[str, Any] = {
         "controller": _controller_info(controller),
-        "plant": {"name": plant.name, "label": plant.label, "joint_names": list(plant.joint_names)},
+        "plant": {"name": plant.name, "label": plant.label, "joint_names": list(plant.joint_names),
+                  "joint_units": [list(u) for u in plant.joint_units]},
         "nominal": {"name": controller.nominal.name, "label": controller.nominal.label},
         "dt_control": float(dt_control),
         "dt_plant": float(dt_plant),

@@ -218,25 +218,32 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
     if interrupted:
         return DemoResult(out, bag, None, None, sim_time[0], wall, codes, counts, published, lost, True)
     trace = trace_from_bag(bag)
-    plot = plot_trace(trace, out / "tracking.png", scenario)
+    plot = plot_trace(trace, out / "tracking.png", scenario, Scenario.from_params_file(params_file))
     return DemoResult(out, bag, plot, trace, duration, wall, codes, counts, published, lost)
 
 
 # -- reporting -----------------------------------------------------------------------------------
-def plot_trace(trace: Trace, path: Path, title: str) -> Path:
-    """q vs q_d, e and tau per joint (three stacked panels)."""
-    from ptsmc_core.reproduce.plotting import new_figure, save
+def plot_trace(trace: Trace, path: Path, title: str, scenario: Scenario) -> Path:
+    """q vs q_d, e and tau per joint (three stacked panels), with units and the predefined time."""
+    from ptsmc_core.reproduce.plotting import new_figure, save, tc_line
 
+    units = scenario.sim.plant.joint_units
+    v = scenario.controller.values
+    tc = v["Tc1"] + v["Tc2"] if v["controller"] in ("ptsmc", "adaptive") else None
     fig, (ax_q, ax_e, ax_tau) = new_figure(3, sharex=True)
     for j in range(trace.q.shape[1]):
-        line, = ax_q.plot(trace.t, trace.q[:, j], label=f"q{j + 1}")
-        ax_q.plot(trace.t, trace.q_d[:, j], ls="--", color=line.get_color(), label=f"q_d{j + 1}")
-        ax_e.plot(trace.t, trace.e[:, j], color=line.get_color(), label=f"e{j + 1}")
-        ax_tau.plot(trace.t, trace.tau[:, j], color=line.get_color(), label=f"tau{j + 1}")
+        line, = ax_q.plot(trace.t, trace.q[:, j], label=f"joint {j + 1}")
+        ax_q.plot(trace.t, trace.q_d[:, j], ls="--", color=line.get_color(), label=f"joint {j + 1}: q_d")
+        ax_e.plot(trace.t, trace.e[:, j], color=line.get_color(), label=f"joint {j + 1}")
+        ax_tau.plot(trace.t, trace.tau[:, j], color=line.get_color(), label=f"joint {j + 1}")
+    for ax in (ax_q, ax_e, ax_tau):
+        tc_line(ax, tc)
+    position = ", ".join(sorted({u for u, _ in units}))
+    effort = ", ".join(sorted({u for _, u in units}))
     ax_e.set_yscale("symlog", linthresh=1e-4)
-    ax_q.set_ylabel("q, q_d")
-    ax_e.set_ylabel("e = q - q_d")
-    ax_tau.set_ylabel("tau")
+    ax_q.set_ylabel(f"q, q_d ({position})")
+    ax_e.set_ylabel(f"q - q_d ({position})")
+    ax_tau.set_ylabel(f"torque ({effort})")
     ax_tau.set_xlabel("sim time (s)")
     ax_q.set_title(f"ptsmc demo: {title} (recorded over ROS 2)")
     for ax in (ax_q, ax_e, ax_tau):
@@ -313,7 +320,10 @@ def main(args: argparse.Namespace) -> int:
               f"t = 0 ... {trace.t[-1]:g} s, control step {np.median(np.diff(trace.t)):g} s):")
         print(metrics_table(trace))
         print("\n".join(f"  {k}: {v}" for k, v in M.DEFINITIONS.items()))
-        print("  (here the sums run over the recorded control steps, not the offline reproductions' 1e-4 s log step)")
+        dt = Scenario.from_params_file(PARAMS_DIR / f"{args.scenario}.yaml").sim.dt_control
+        print(f"  Over ROS the controller runs every {dt:g} s (the paper's runs and `ptsmc reproduce`: 1e-4 s), so\n"
+              "  tau_max, e_ss and the sums IAE and ECI differ from Table 2 (e.g. Example 3's tau_max of joint 2:\n"
+              "  ~525 N m here against 362 N m at 1e-4 s); settling times agree. See docs/numerics.md#step-sizes.")
     if trace is not None and not stop_event.is_set():
         offline = Scenario.from_params_file(PARAMS_DIR / f"{args.scenario}.yaml").simulate(args.duration)
         dq, dtau, n = agreement(trace, offline)

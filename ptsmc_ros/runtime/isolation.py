@@ -44,7 +44,9 @@ def apply(env: os._Environ | dict = os.environ, profile: Path = LOOPBACK_PROFILE
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # the old variable's intent
     rng = env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     ours = env.get(MARK_ENV)
-    if ours and env.get(PROFILE_ENV) == ours and rng == "SYSTEM_DEFAULT":
+    if ours and env.get(PROFILE_ENV) == ours and rng in ("SYSTEM_DEFAULT", "LOCALHOST") \
+            and not env.get("ROS_STATIC_PEERS", "").strip():
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"  # inherited from a parent (or set again)
         status = f"LOCALHOST (loopback and shared memory only; Fast DDS profile {ours})"
         return True
     if rng != "LOCALHOST":
