@@ -95,7 +95,7 @@ def reproduce(args: argparse.Namespace) -> int:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("reproduce", help="reproduce the paper's examples, figures and tables")
+    p = subparsers.add_parser("reproduce", help="Reproduce the paper's examples, figures and tables")
     p.add_argument("experiment", choices=[*EXPERIMENTS, "all"])
     p.add_argument("--out", default="out", help="directory for figures, logs and tables (default: out)")
     p.add_argument("--json", help="write the numbers as JSON to this file")

@@ -1,32 +1,57 @@
-"""The ``ptsmc`` command: ``reproduce`` (ROS-free) plus the ROS verbs
-``demo``, ``param``, ``topic`` and ``node`` (ros2cli-compatible)."""
+"""The ``ptsmc`` command: ``reproduce`` (ROS-free) plus the ROS verbs ``demo``, ``param``,
+``topic``, ``node``, ``service`` and ``daemon`` (ros2cli-compatible).
+
+Only the invoked command's module is imported (``reproduce`` and ``demo`` load numba and the core,
+~0.5 s): the others are listed with their one-line help.
+"""
 from __future__ import annotations
 
 import argparse
 import importlib
 import sys
 
-from ptsmc_core import cli as core_cli
+#: command -> (module exposing ``register(subparsers)``, its help), in help order
+COMMANDS = {
+    'reproduce': ('ptsmc_core.cli', "Reproduce the paper's examples, figures and tables"),
+    'demo': ('ptsmc_ros.demo',
+             'Run the closed loop over ROS 2 (lockstep), record a bag, print metrics, plot'),
+    'param': ('ptsmc_ros.cli.param', 'Various param related sub-commands'),
+    'topic': ('ptsmc_ros.cli.topic', 'Various topic related sub-commands'),
+    'node': ('ptsmc_ros.cli.node', 'Various node related sub-commands'),
+    'service': ('ptsmc_ros.cli.service', 'Various service related sub-commands'),
+    'daemon': ('ptsmc_ros.cli.daemon', 'Various daemon related sub-commands'),
+}
 
-#: modules exposing ``register(subparsers)``, in help order
-VERB_MODULES = ("ptsmc_ros.demo", "ptsmc_ros.cli.param", "ptsmc_ros.cli.topic", "ptsmc_ros.cli.node")
+
+def _invoked(argv: list[str]) -> str | None:
+    """The command named in ``argv`` (the first word that is one), if any."""
+    return next((word for word in argv if word in COMMANDS), None)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The ``ptsmc`` parser; the full parser of the invoked command (all of them if ``argv`` is None)."""
     parser = argparse.ArgumentParser(
-        prog="ptsmc", description="Predefined-time sliding-mode control: reproductions, demo and ROS 2 tools."
-    )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    core_cli.register(sub)
-    for name in VERB_MODULES:
-        importlib.import_module(name).register(sub)
+        prog='ptsmc',
+        description='Predefined-time sliding-mode control: reproductions, demo and ROS 2 tools.')
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+    invoked = None if argv is None else _invoked(argv)
+    for name, (module, help_text) in COMMANDS.items():
+        if argv is None or name == invoked:
+            importlib.import_module(module).register(sub)
+        else:
+            sub.add_parser(name, help=help_text)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        sys.stdout.reconfigure(line_buffering=True)  # as ros2cli: every line reaches a pipe at once
+    except AttributeError:
+        pass
+    args = build_parser(argv).parse_args(argv)
     return args.func(args)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import argparse
+import re
+import sys
 from typing import Any
 
 import yaml
@@ -9,7 +11,12 @@ from rcl_interfaces.msg import Parameter, ParameterDescriptor, ParameterType, Pa
 from rclpy.parameter import PARAMETER_SEPARATOR_STRING, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 
-from ptsmc_ros.cli._ros import CliError, Session, add_spin_time_argument, add_timeout_argument, fail, guarded, session
+from ptsmc_ros.cli._ros import Session, session
+from ptsmc_ros.cli.base import CliError, absolute_node_name, add_strategy_arguments, fail, guarded
+from ptsmc_ros.cli.graph import DISCOVERY_TIME, node_names, open_graph, wait_for_node
+
+#: how long a verb waits for its node to be discovered (ros2: 1 s, too short without a daemon here)
+NODE_TIMEOUT = 5.0
 
 TYPE_NAMES = {
     ParameterType.PARAMETER_BOOL: 'boolean',
@@ -93,10 +100,17 @@ def parse_parameter_value(
     return python_to_parameter_value(value, text, target_type)
 
 
-def _client(s: Session, node_name: str, timeout: float) -> tuple[str, AsyncParameterClient]:
-    full_name = s.require_node(node_name, timeout)
+def _client(
+    s: Session, args: argparse.Namespace, node_name: str | None = None,
+) -> tuple[str, AsyncParameterClient]:
+    """The parameter client of ``node_name`` (default: ``args.node_name``) once it is discovered."""
+    full_name = absolute_node_name(node_name or args.node_name)
+    if node_name is None:
+        with open_graph(args, s) as graph:
+            if not wait_for_node(graph, full_name, args.include_hidden_nodes, args.timeout):
+                raise CliError('Node not found')
     client = AsyncParameterClient(s.node, full_name)
-    if not s.wait_for(client.services_are_ready, timeout):
+    if not s.wait_for(client.services_are_ready, args.timeout):
         raise CliError(
             f'Wait for service timed out waiting for parameter services for node {full_name}')
     return full_name, client
@@ -105,49 +119,51 @@ def _client(s: Session, node_name: str, timeout: float) -> tuple[str, AsyncParam
 def _parameter_types(
     s: Session, client: AsyncParameterClient, names: list[str], timeout: float,
 ) -> dict[str, int]:
-    """Types of the declared parameters among ``names`` (undeclared ones are left out)."""
-    futures = {name: client.get_parameter_types([name]) for name in names}
-    types = {}
-    for name, future in futures.items():
-        response = s.result(future, timeout, 'get_parameter_types')
-        if response.types:
-            types[name] = response.types[0]
-    return types
+    """Types of ``names`` in one request (``PARAMETER_NOT_SET`` for undeclared ones)."""
+    if not names:
+        return {}
+    response = s.result(client.get_parameter_types(names), timeout, 'get_parameter_types')
+    return dict(zip(names, response.types))
 
 
-def _set_and_report(
-    s: Session, client: AsyncParameterClient, parameters: list[Parameter], timeout: float,
-    single: bool,
-) -> int:
-    response = s.result(client.set_parameters(parameters), timeout, 'set_parameters')
-    status = 0
-    for parameter, result in zip(parameters, response.results):
-        suffix = f': {result.reason}' if result.reason else ''
-        if result.successful:
-            print(f'Set parameter successful{suffix}' if single
-                  else f'Set parameter {parameter.name} successful{suffix}')
-        else:
-            status = fail(f'Setting parameter failed{suffix}' if single
-                          else f'Set parameter {parameter.name} failed{suffix}')
-    return status
+def _set_and_report(s: Session, client: AsyncParameterClient, parameter: Parameter,
+                    timeout: float) -> int:
+    result = s.result(client.set_parameters([parameter]), timeout, 'set_parameters').results[0]
+    suffix = f': {result.reason}' if result.reason else ''
+    if result.successful:
+        print(f'Set parameter successful{suffix}')
+        return 0
+    return fail(f'Setting parameter failed{suffix}')
 
 
 def _list(args: argparse.Namespace) -> int:
+    pattern = re.compile(args.filter[0]) if args.filter else None
     with session() as s:
-        if args.node_name:
-            nodes = [s.require_node(args.node_name, args.timeout)]
-        else:
-            s.spin_for(args.spin_time)
-            services = {name for name, _ in s.node.get_service_names_and_types()}
-            nodes = [n for n in s.node_names() if f'{n}/list_parameters' in services]
+        with open_graph(args, s) as graph:
+            if args.node_name:
+                full_name = absolute_node_name(args.node_name)
+                if not wait_for_node(graph, full_name, args.include_hidden_nodes, args.timeout):
+                    return fail('Node not found')
+                nodes = [full_name]
+            else:
+                graph.settle(args.spin_time)
+                services = {name for name, _ in graph.call('service_names_and_types')}
+                nodes = sorted(n.full_name for n in node_names(graph, args.include_hidden_nodes)
+                               if f'{n.full_name}/list_parameters' in services)
         for node_name in nodes:
-            _, client = _client(s, node_name, args.timeout)
+            _, client = _client(s, args, node_name)
             names = sorted(s.result(
                 client.list_parameters(args.param_prefixes), args.timeout,
                 'list_parameters').result.names)
-            types = _parameter_types(s, client, names, args.timeout) if args.param_type else {}
-            if not args.node_name:
+            if pattern is not None:
+                names = [name for name in names if pattern.match(name)]
+            if not args.node_name and names:
                 print(f'{node_name}:')
+            types = {}
+            if args.param_type and names:
+                descriptors = s.result(client.describe_parameters(names), args.timeout,
+                                       'describe_parameters').descriptors
+                types = {d.name: d.type for d in descriptors}
             for name in names:
                 if args.param_type:
                     type_name = TYPE_NAMES.get(types.get(name, ParameterType.PARAMETER_NOT_SET))
@@ -159,7 +175,7 @@ def _list(args: argparse.Namespace) -> int:
 
 def _get(args: argparse.Namespace) -> int:
     with session() as s:
-        _, client = _client(s, args.node_name, args.timeout)
+        _, client = _client(s, args)
         response = s.result(
             client.get_parameters([args.parameter_name]), args.timeout, 'get_parameters')
     if not response.values:
@@ -179,12 +195,12 @@ def _get(args: argparse.Namespace) -> int:
 
 def _set(args: argparse.Namespace) -> int:
     with session() as s:
-        _, client = _client(s, args.node_name, args.timeout)
+        _, client = _client(s, args)
         types = _parameter_types(s, client, [args.parameter_name], args.timeout)
         target = types.get(args.parameter_name, ParameterType.PARAMETER_NOT_SET)
         parameter = Parameter(
             name=args.parameter_name, value=parse_parameter_value(args.value, target))
-        return _set_and_report(s, client, [parameter], args.timeout, single=True)
+        return _set_and_report(s, client, parameter, args.timeout)
 
 
 def print_descriptor(descriptor: ParameterDescriptor) -> None:
@@ -208,10 +224,10 @@ def print_descriptor(descriptor: ParameterDescriptor) -> None:
 
 def _describe(args: argparse.Namespace) -> int:
     with session() as s:
-        _, client = _client(s, args.node_name, args.timeout)
-        futures = [(name, client.describe_parameters([name])) for name in args.parameter_names]
-        found = [(name, s.result(future, args.timeout, 'describe_parameters').descriptors)
-                 for name, future in futures]
+        _, client = _client(s, args)
+        descriptors = s.result(client.describe_parameters(args.parameter_names), args.timeout,
+                               'describe_parameters').descriptors
+        found = [(name, [d for d in descriptors if d.name == name]) for name in args.parameter_names]
     for _, descriptors in found:
         for descriptor in descriptors:
             print_descriptor(descriptor)
@@ -231,7 +247,7 @@ def _insert(tree: dict[str, Any], name: str, value: Any) -> None:
 
 def _dump(args: argparse.Namespace) -> int:
     with session() as s:
-        full_name, client = _client(s, args.node_name, args.timeout)
+        full_name, client = _client(s, args)
         names = sorted(s.result(
             client.list_parameters(), args.timeout, 'list_parameters').result.names)
         values = s.result(client.get_parameters(names), args.timeout, 'get_parameters').values
@@ -253,42 +269,55 @@ def _flatten(tree: dict[str, Any], prefix: str = '') -> dict[str, Any]:
 
 
 def _read_parameter_file(path: str, node_name: str, use_wildcard: bool) -> dict[str, Any]:
-    """Parameters for ``node_name`` in a ros2 parameter file (``/**`` first if wildcard)."""
+    """The parameters for ``node_name`` in a ros2 parameter file: ``/**`` (if ``use_wildcard``)
+    then the node's own section, the node's values winning (rclpy's merge: top-level keys)."""
     try:
         with open(path, encoding='utf-8') as stream:
             content = yaml.safe_load(stream)
-    except (OSError, yaml.YAMLError) as error:
-        raise CliError(f'Cannot read parameter file {path}: {error}') from None
+    except OSError as error:
+        raise CliError(f'{error.strerror}: {path!r}') from None
+    except yaml.YAMLError as error:
+        raise CliError(f'Cannot parse parameter file {path}: {" ".join(str(error).split())}') from None
     if not isinstance(content, dict):
         raise CliError(f'{path} is not a ROS parameter file')
     keys = (['/**'] if use_wildcard else []) + [node_name, node_name.lstrip('/')]
-    keys = [key for key in keys if key in content]
+    keys = [key for key in dict.fromkeys(keys) if key in content]
     if not keys:
-        raise CliError(f'Param file does not contain parameters for {node_name}')
+        raise CliError('Param file does not contain selected parameters')
     values: dict[str, Any] = {}
     for key in keys:
         section = content[key]
         if not isinstance(section, dict) or not isinstance(section.get('ros__parameters'), dict):
             raise CliError(f'YAML file is not a valid ROS parameter file for node {key}')
-        values.update(_flatten(section['ros__parameters']))
-    return values
+        values.update(section['ros__parameters'])
+    return _flatten(values)
 
 
 def _load(args: argparse.Namespace) -> int:
     with session() as s:
-        full_name, client = _client(s, args.node_name, args.timeout)
-        values = _read_parameter_file(args.parameter_file, full_name, args.use_wildcard)
+        full_name, client = _client(s, args)
+        values = _read_parameter_file(args.parameter_file, full_name, not args.no_use_wildcard)
         types = _parameter_types(s, client, list(values), args.timeout)
         parameters = [
             Parameter(name=name, value=python_to_parameter_value(
                 value, str(value), types.get(name, ParameterType.PARAMETER_NOT_SET)))
             for name, value in values.items()]
-        return _set_and_report(s, client, parameters, args.timeout, single=False)
+        response = s.result(client.set_parameters(parameters), args.timeout, 'set_parameters')
+    for parameter, result in zip(parameters, response.results):
+        line = f"Set parameter {parameter.name} {'successful' if result.successful else 'failed'}"
+        print(line + (f': {result.reason}' if result.reason else ''),
+              file=sys.stdout if result.successful else sys.stderr)
+    return 0
 
 
 def _node_argument(parser: argparse.ArgumentParser, **kwargs: Any) -> None:
+    add_strategy_arguments(parser, DISCOVERY_TIME)
     parser.add_argument('node_name', help='Name of the ROS node', **kwargs)
-    add_timeout_argument(parser, 'the node and its parameter services')
+    parser.add_argument(
+        '--include-hidden-nodes', action='store_true', help='Consider hidden nodes as well')
+    parser.add_argument(
+        '--timeout', metavar='N', type=float, default=NODE_TIMEOUT,
+        help='Wait for N seconds until node becomes available (default %(default)s sec)')
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -301,11 +330,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = verbs.add_parser('list', help='Output a list of available parameters')
     _node_argument(parser, nargs='?')
     parser.add_argument(
+        '--filter', nargs=1,
+        help='Only parameters matching the regex expression will be showed. Supports `re` regex '
+             'syntax.')
+    parser.add_argument(
         '--param-prefixes', nargs='+', default=[],
         help='Only list parameters with the provided prefixes')
     parser.add_argument(
         '--param-type', action='store_true', help='Print parameter types with parameter names')
-    add_spin_time_argument(parser)
     parser.set_defaults(func=guarded(_list))
 
     parser = verbs.add_parser('get', help='Get parameter')
@@ -336,6 +368,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _node_argument(parser)
     parser.add_argument('parameter_file', help='Parameter file')
     parser.add_argument(
-        '--use-wildcard', action='store_true',
-        help="Load parameters in the '/**' namespace into the node")
+        '--no-use-wildcard', action='store_true',
+        help="Do not load parameters in the '/**' namespace into the node")
     parser.set_defaults(func=guarded(_load))

@@ -1,0 +1,66 @@
+"""``ptsmc daemon start|stop|status``: the graph-caching daemon (as ``ros2 daemon``).
+
+The other graph verbs start it on demand and use it while it runs; see ``server`` for what it
+serves and ``location`` for where.
+"""
+from __future__ import annotations
+
+import argparse
+
+from ptsmc_ros.cli.base import CliError, guarded
+
+
+def _where():  # noqa: ANN202 - Location, imported lazily with the rest
+    from ptsmc_ros.cli.daemon.location import UnsafeDirectory, location
+
+    try:
+        return location()
+    except UnsafeDirectory as error:
+        raise CliError(str(error)) from None
+
+
+def _start(args: argparse.Namespace) -> int:
+    from ptsmc_ros.cli.daemon.client import DaemonError, start
+
+    try:
+        started = start(_where(), debug=args.debug)
+    except DaemonError as error:
+        raise CliError(str(error)) from None
+    print('The daemon has been started' if started else 'The daemon is already running')
+    return 0
+
+
+def _stop(args: argparse.Namespace) -> int:
+    from ptsmc_ros.cli.daemon.client import DaemonError, stop
+
+    try:
+        stopped = stop(_where())
+    except DaemonError as error:
+        raise CliError(str(error)) from None
+    print('The daemon has been stopped' if stopped else 'The daemon is not running')
+    return 0
+
+
+def _status(args: argparse.Namespace) -> int:
+    from ptsmc_ros.cli.daemon.client import connect
+
+    client = connect(_where())
+    if client is not None:
+        client.close()
+    print('The daemon is running' if client is not None else 'The daemon is not running')
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``daemon`` command and its verbs."""
+    command = subparsers.add_parser(
+        'daemon', help='Various daemon related sub-commands',
+        description='Various daemon related sub-commands')
+    verbs = command.add_subparsers(dest='verb', metavar='VERB', required=True)
+    parser = verbs.add_parser('start', help="Start the daemon if it isn't running")
+    parser.add_argument('--debug', '-d', action='store_true', help='Print debug messages')
+    parser.set_defaults(func=guarded(_start))
+    parser = verbs.add_parser('stop', help='Stop the daemon if it is running')
+    parser.set_defaults(func=guarded(_stop))
+    parser = verbs.add_parser('status', help='Output the status of the daemon')
+    parser.set_defaults(func=guarded(_status))
