@@ -1,7 +1,10 @@
-"""`ptsmc param|topic|node` against a real target node over loopback (no mocked rclpy)."""
+"""`ptsmc param|topic|node|service` against a real target node over loopback (no mocked rclpy).
+
+Exact output where ros2 (Jazzy) is exact. The verbs use (and start) the run's private graph
+daemon (see conftest.py), as ros2cli's verbs do.
+"""
 from __future__ import annotations
 
-import os
 import re
 import subprocess
 import sys
@@ -12,23 +15,12 @@ from typing import NamedTuple
 import pytest
 import yaml
 
+from support.ros import ENV, PTSMC, REPO
+
 pytestmark = pytest.mark.ros
 
-REPO = Path(__file__).resolve().parents[1]
 TARGET = Path(__file__).resolve().parent / 'helpers' / 'param_node.py'
 NODE = '/cli_test_node'
-ENV = {  # conftest.py put LOCALHOST discovery and this process's private ROS_DOMAIN_ID in os.environ
-    **os.environ,
-    'PYTHONPATH': os.pathsep.join(filter(None, [str(REPO), os.environ.get('PYTHONPATH')])),
-}
-# Stand-in for the `ptsmc` console script: the three verb modules under one parser.
-RUNNER = '\n'.join([
-    'import argparse, sys',
-    'from ptsmc_ros.cli import node, param, topic',
-    "parser = argparse.ArgumentParser(prog='ptsmc'); sub = parser.add_subparsers(required=True)",
-    'for module in (param, topic, node): module.register(sub)',
-    'args = parser.parse_args(); sys.exit(args.func(args))',
-])
 
 
 class Result(NamedTuple):
@@ -37,15 +29,15 @@ class Result(NamedTuple):
     stderr: str
 
 
-def ptsmc_all(*commands: list[str], timeout: float = 30.0) -> list[Result]:
-    """Run several CLI invocations concurrently (each one discovers the graph on its own)."""
+def ptsmc_all(*commands: list[str], timeout: float = 30.0, stdin: str | None = None) -> list[Result]:
+    """Run several CLI invocations concurrently."""
     procs = [subprocess.Popen(
-        [sys.executable, '-c', RUNNER, *command], cwd=REPO, env=ENV, text=True,
+        [*PTSMC, *command], cwd=REPO, env=ENV, text=True, stdin=subprocess.PIPE,
         stdout=subprocess.PIPE, stderr=subprocess.PIPE) for command in commands]
     results = []
     try:
         for proc in procs:
-            stdout, stderr = proc.communicate(timeout=timeout)
+            stdout, stderr = proc.communicate(stdin, timeout=timeout)
             results.append(Result(proc.returncode, stdout, stderr))
     finally:
         for proc in procs:
@@ -156,28 +148,71 @@ def test_param_dump_is_yaml() -> None:
 
 
 def test_param_load(tmp_path: Path) -> None:
-    path = tmp_path / 'params.yaml'
-    path.write_text('cli_test_node:\n  ros__parameters:\n    gain: 4\n    offsets: [5, 6]\n')
-    result = ptsmc('param', 'load', NODE, str(path))
-    assert result == Result(
+    """ros2 semantics: ``/**`` applies unless ``--no-use-wildcard``, the node's section wins, a
+    parameter that fails (read-only) is reported on stderr and the load still exits 0."""
+    plain, wildcard, overlay = (tmp_path / name for name in ('plain.yaml', 'wild.yaml', 'overlay.yaml'))
+    plain.write_text('cli_test_node:\n  ros__parameters:\n    gain: 4\n    offsets: [5, 6]\n')
+    wildcard.write_text('/**:\n  ros__parameters:\n    count: 12345\n    gain: 6.5\n')
+    overlay.write_text(wildcard.read_text() + '/cli_test_node:\n  ros__parameters:\n    gain: 7.5\n'
+                       '    frame: map\n')
+    assert ptsmc('param', 'load', NODE, str(plain)) == Result(
         0, 'Set parameter gain successful\nSet parameter offsets successful\n', '')
     assert ptsmc('param', 'get', NODE, 'gain').stdout == 'Double value is: 4.0\n'
+    assert ptsmc('param', 'load', NODE, str(wildcard), '--no-use-wildcard') == Result(
+        1, '', 'Param file does not contain selected parameters\n')
+    assert ptsmc('param', 'load', NODE, str(wildcard)) == Result(
+        0, 'Set parameter count successful\nSet parameter gain successful\n', '')
+    loaded = ptsmc('param', 'load', 'cli_test_node', str(overlay))
+    assert loaded.returncode == 0 and loaded.stdout == (
+        'Set parameter count successful\nSet parameter gain successful\n')
+    assert loaded.stderr == 'Set parameter frame failed: Trying to set a read-only parameter: frame.\n'
+    count, gain = ptsmc_all(['param', 'get', NODE, 'count'], ['param', 'get', NODE, 'gain'])
+    assert (count.stdout, gain.stdout) == ('Integer value is: 12345\n', 'Double value is: 7.5\n')
+    missing, no_node = ptsmc_all(['param', 'load', NODE, str(tmp_path / 'nope.yaml')],
+                                 ['param', 'load', 'no_such_node', str(plain), '--timeout', '1'])
+    assert missing.returncode == 1 and 'No such file or directory' in missing.stderr
+    assert no_node == Result(1, '', 'Node not found\n')
+
+
+def test_param_dump_then_load(tmp_path: Path) -> None:
+    """A dump loads back (exit 0) though it holds the read-only parameters."""
+    dump = ptsmc('param', 'dump', NODE)
+    path = tmp_path / 'dump.yaml'
+    path.write_text(dump.stdout)
+    loaded = ptsmc('param', 'load', NODE, str(path))
+    assert loaded.returncode == 0, loaded
+    assert 'Set parameter gain successful\n' in loaded.stdout
+    assert set(loaded.stderr.splitlines()) == {
+        f'Set parameter {name} failed: Trying to set a read-only parameter: {name}.'
+        for name in ('frame', 'start_type_description_service')}
 
 
 def test_unknown_node_param_or_topic_fails_with_one_line() -> None:
-    get_node, set_node, get_param, echo = ptsmc_all(
+    get_node, set_node, get_param, echo, info, node_info, topic_type, service_type = ptsmc_all(
         ['param', 'get', '/no_such_node', 'gain', '--timeout', '1'],
         ['param', 'set', 'no_such_node', 'gain', '1', '--timeout', '1'],
         ['param', 'get', NODE, 'no_such_param'],
-        ['topic', 'echo', '/no_such_topic', '--timeout', '1'])
+        ['topic', 'echo', '/no_such_topic'],
+        ['topic', 'info', '/no_such_topic'],
+        ['node', 'info', '/no_such_node'],
+        ['topic', 'type', '/no_such_topic'],
+        ['service', 'type', '/no_such_service'])
     assert_one_line_error(get_node, 'Node not found')
     assert_one_line_error(set_node, 'Node not found')
     assert_one_line_error(get_param, 'Parameter not set')
-    assert_one_line_error(echo, 'Could not determine the type for the passed topic')
+    assert echo == Result(1, 'WARNING: topic [/no_such_topic] does not appear to be published yet\n',
+                          'Could not determine the type for the passed topic\n')
+    assert_one_line_error(info, "Unknown topic '/no_such_topic'")
+    assert_one_line_error(node_info, "Unable to find node '/no_such_node'")
+    assert topic_type == Result(1, '', '') and service_type == Result(1, '', '')
 
 
-def test_topic_and_node_list() -> None:
-    topics, nodes = ptsmc_all(['topic', 'list', '-t'], ['node', 'list'])
+def test_graph_verbs() -> None:
+    topics, nodes, verbose, info, topic_type, found, count, node_info = ptsmc_all(
+        ['topic', 'list', '-t'], ['node', 'list'], ['topic', 'list', '-v'],
+        ['topic', 'info', '/joint_states'], ['topic', 'type', '/joint_states'],
+        ['topic', 'find', 'std_msgs/msg/Float64MultiArray'], ['node', 'list', '-c'],
+        ['node', 'info', NODE])
     assert topics.returncode == 0, topics.stderr
     lines = topics.stdout.splitlines()
     assert lines == sorted(lines)
@@ -185,16 +220,90 @@ def test_topic_and_node_list() -> None:
     assert '/effort_controller/commands [std_msgs/msg/Float64MultiArray]' in lines
     assert nodes.returncode == 0, nodes.stderr
     assert NODE in nodes.stdout.splitlines()
+    assert count.stdout == f'{len(nodes.stdout.splitlines())}\n'
+    published = verbose.stdout.split('\n\n')[0].splitlines()
+    assert published[0] == 'Published topics:'
+    assert ' * /joint_states [sensor_msgs/msg/JointState] 1 publisher' in published
+    assert verbose.stdout.endswith('\n\nSubscribed topics:\n\n')
+    assert info == Result(0, 'Type: sensor_msgs/msg/JointState\nPublisher count: 1\n'
+                             'Subscription count: 0\n', '')
+    assert topic_type == Result(0, 'sensor_msgs/msg/JointState\n', '')
+    assert found == Result(0, '/effort_controller/commands\n', '')
+    services = [f'    {NODE}/{name}: {kind}' for name, kind in (
+        ('describe_parameters', 'rcl_interfaces/srv/DescribeParameters'),
+        ('get_parameter_types', 'rcl_interfaces/srv/GetParameterTypes'),
+        ('get_parameters', 'rcl_interfaces/srv/GetParameters'),
+        ('get_type_description', 'type_description_interfaces/srv/GetTypeDescription'),
+        ('list_parameters', 'rcl_interfaces/srv/ListParameters'),
+        ('pause', 'std_srvs/srv/SetBool'),
+        ('set_parameters', 'rcl_interfaces/srv/SetParameters'),
+        ('set_parameters_atomically', 'rcl_interfaces/srv/SetParametersAtomically'))]
+    assert node_info == Result(0, '\n'.join([
+        NODE, '  Subscribers:', '', '  Publishers:',
+        '    /effort_controller/commands: std_msgs/msg/Float64MultiArray',
+        '    /joint_states: sensor_msgs/msg/JointState',
+        '    /parameter_events: rcl_interfaces/msg/ParameterEvent',
+        '    /rosout: rcl_interfaces/msg/Log',
+        '  Service Servers:', *services, '  Service Clients:', '', '  Action Servers:', '',
+        '  Action Clients:', '']) + '\n', '')
+
+
+def test_topic_info_verbose() -> None:
+    result = ptsmc('topic', 'info', '-v', '/effort_controller/commands')
+    assert result.returncode == 0, result.stderr
+    blocks = result.stdout.split('\n\n')
+    assert blocks[:2] == ['Type: std_msgs/msg/Float64MultiArray', 'Publisher count: 1']
+    assert re.fullmatch('\n'.join([
+        'Node name: cli_test_node', 'Node namespace: /', 'Topic type: std_msgs/msg/Float64MultiArray',
+        r'Topic type hash: RIHS01_[0-9a-f]{64}', 'Endpoint type: PUBLISHER', r'GID: [0-9a-f.]+',
+        'QoS profile:', '  Reliability: RELIABLE', r'  History \(Depth\): (UNKNOWN|KEEP_LAST \(10\))',
+        '  Durability: VOLATILE', '  Lifespan: Infinite', '  Deadline: Infinite',
+        '  Liveliness: AUTOMATIC', '  Liveliness lease duration: Infinite']), blocks[2])
+    assert blocks[3:] == ['Subscription count: 0', '']
+
+
+def test_service_verbs() -> None:
+    listed, typed, hidden, service_type, found, count, call, call_stdin = ptsmc_all(
+        ['service', 'list'], ['service', 'list', '-t'], ['service', 'list', '--include-hidden-services'],
+        ['service', 'type', f'{NODE}/pause'], ['service', 'find', 'std_srvs/srv/SetBool'],
+        ['service', 'list', '-c'],
+        ['service', 'call', f'{NODE}/pause', 'std_srvs/srv/SetBool', '{data: true}'],
+        ['service', 'call', f'{NODE}/pause', 'std_srvs/srv/SetBool', '--stdin'], stdin='data: false')
+    assert f'{NODE}/pause' in listed.stdout.splitlines()
+    assert f'{NODE}/_hidden_reset' not in listed.stdout.splitlines()
+    assert f'{NODE}/_hidden_reset' in hidden.stdout.splitlines()
+    assert f'{NODE}/pause [std_srvs/srv/SetBool]' in typed.stdout.splitlines()
+    assert count.stdout == f'{len(listed.stdout.splitlines())}\n'
+    assert service_type == Result(0, 'std_srvs/srv/SetBool\n', '')
+    assert found == Result(0, f'{NODE}/pause\n', '')
+    for result, data, message in ((call, 'True', 'paused'), (call_stdin, 'False', 'running')):
+        assert result.returncode == 0 and result.stderr == '', result
+        assert result.stdout.replace('waiting for service to become available...\n', '', 1) == (
+            f'requester: making request: std_srvs.srv.SetBool_Request(data={data})\n\n'
+            f"response:\nstd_srvs.srv.SetBool_Response(success=True, message='{message}')\n\n")
+
+
+def test_service_call_errors() -> None:
+    bad_type, not_service, bad_field, bad_rate = ptsmc_all(
+        ['service', 'call', f'{NODE}/pause', 'std_srvs/srv/Nope'],
+        ['service', 'call', f'{NODE}/pause', 'std_msgs/msg/String'],
+        ['service', 'call', f'{NODE}/pause', 'std_srvs/srv/SetBool', '{nope: 1}'],
+        ['service', 'call', f'{NODE}/pause', 'std_srvs/srv/SetBool', '-r', '0'])
+    assert_one_line_error(bad_type, 'The passed service type is invalid')
+    assert_one_line_error(not_service, 'The passed type is not a service')
+    assert_one_line_error(bad_field, "Failed to populate field: 'SetBool_Request' object has no attribute 'nope'")
+    assert_one_line_error(bad_rate, 'rate must be greater than zero')
 
 
 def test_topic_echo() -> None:
-    full, name, frame, csv, array, bad_field = ptsmc_all(
+    full, name, frame, csv, array, bad_field, root_field = ptsmc_all(
         ['topic', 'echo', '/joint_states', '--once'],
         ['topic', 'echo', 'joint_states', '--once', '--field', 'name'],
         ['topic', 'echo', '/joint_states', '--once', '--field', 'header.frame_id'],
         ['topic', 'echo', '/joint_states', '--once', '--csv'],
         ['topic', 'echo', '/effort_controller/commands', '--once'],
-        ['topic', 'echo', '/joint_states', '--once', '--field', 'header.nope'])
+        ['topic', 'echo', '/effort_controller/commands', '--once', '--field', 'not_member'],
+        ['topic', 'echo', '/effort_controller/commands', '--once', '--field', '/'])
     assert full.returncode == 0, full.stderr
     assert full.stdout.endswith('\n---\n')
     assert 'name:\n- joint1\n- joint2\nposition:\n- 0.5\n- -0.25\n' in full.stdout
@@ -208,14 +317,89 @@ def test_topic_echo() -> None:
     assert csv.stdout.endswith(',world,joint1,joint2,0.5,-0.25,0.0,1.0,\n')
     data = yaml.safe_load(array.stdout[:-len('---\n')])['data']
     assert data == [float(i) for i in range(128)] + ['...']
-    assert bad_field.returncode != 0 and bad_field.stdout == ''
-    assert bad_field.stderr.startswith("Invalid field 'header.nope'")
+    assert_one_line_error(
+        bad_field, "Invalid field 'not_member': 'Float64MultiArray' object has no attribute 'not_member'")
+    assert_one_line_error(root_field, "Invalid field '/': 'Float64MultiArray' object has no attribute '/'")
 
 
-def test_topic_hz() -> None:
-    result = ptsmc('topic', 'hz', '/effort_controller/commands', '--duration', '5')
-    assert result.returncode == 0, result.stderr
-    rates = re.findall(r'^average rate: (\d+\.\d{3})$', result.stdout, re.MULTILINE)
-    assert rates and float(rates[-1]) > 5.0
-    assert re.search(r'^\tmin: \d+\.\d{3}s max: \d+\.\d{3}s std dev: \d+\.\d{5}s window: \d+$',
-                     result.stdout, re.MULTILINE)
+def test_topic_echo_options() -> None:
+    raw, info, kept, dropped, silent, lost, count, dot = ptsmc_all(
+        ['topic', 'echo', '/joint_states', '--once', '--raw'],
+        ['topic', 'echo', '/joint_states', '--once', '-i', '--field', 'name'],
+        ['topic', 'echo', '/joint_states', '--once', '--filter', 'm[0] > 0.4', '--field', 'position'],
+        ['topic', 'echo', '/joint_states', '--filter', 'len(m.name) == 3', '--timeout', '1'],
+        ['topic', 'echo', '/no_such_topic', 'std_msgs/msg/String', '--timeout', '1'],
+        ['topic', 'echo', '/joint_states', '--once', '--no-lost-messages', '--field', 'name'],
+        ['topic', 'echo', '/joint_states', '-n', '3', '--field', 'header.frame_id'],
+        ['topic', 'echo', '/joint_states', '--field', '.'])
+    assert raw.returncode == 0 and raw.stdout.startswith("b'\\x00\\x01\\x00\\x00") and raw.stdout.endswith("'\n---\n")
+    lines = info.stdout.splitlines()
+    assert info.returncode == 0 and lines[0] == '---Got new message, message info:---'
+    assert lines[2:] == ['---Message data:---', "['joint1', 'joint2']", '---'], info.stdout
+    assert kept == Result(0, "array('d', [0.5, -0.25])\n---\n", '')
+    assert dropped == Result(0, '', '') and silent == Result(0, '', '')
+    assert lost == Result(0, "['joint1', 'joint2']\n---\n", '')
+    assert count == Result(0, 'world\n---\n' * 3, '')
+    assert_one_line_error(dot, "Invalid field value '.'")
+
+
+def test_topic_pub_and_echo() -> None:
+    """pub --once waits for the echo's subscription; the output is ros2's, line for line."""
+    echo, pub, times = ptsmc_all(
+        ['topic', 'echo', '/cli_chatter', 'std_msgs/msg/String', '--once', '--qos-reliability', 'reliable'],
+        ['topic', 'pub', '--once', '/cli_chatter', 'std_msgs/msg/String', '{data: foo}'],
+        ['topic', 'pub', '-t', '3', '-r', '20', '-p', '2', '-w', '0', '/cli_stamped',
+         'sensor_msgs/msg/JointState', '{header: auto, name: [a], position: [1]}'])
+    assert echo == Result(0, 'data: foo\n---\n', '')
+    waiting = 'Waiting for at least 1 matching subscription(s)...\n'  # until the echo subscribed
+    assert pub.returncode == 0 and pub.stderr == '', pub
+    assert pub.stdout.replace(waiting, '') == (
+        "publisher: beginning loop\npublishing #1: std_msgs.msg.String(data='foo')\n\n")
+    assert times.returncode == 0, times.stderr
+    lines = times.stdout.splitlines()
+    assert lines[0] == 'publisher: beginning loop' and len(lines) == 3
+    assert re.fullmatch(r"publishing #2: sensor_msgs\.msg\.JointState\(header=std_msgs\.msg\.Header\("
+                        r"stamp=builtin_interfaces\.msg\.Time\(sec=[1-9]\d*, nanosec=\d+\), frame_id=''\), "
+                        r"name=\['a'\], position=\[1\.0\], velocity=\[\], effort=\[\]\)", lines[1])
+
+
+def test_topic_pub_errors() -> None:
+    not_dict, bad_field, bad_type, max_wait, timed_out = ptsmc_all(
+        ['topic', 'pub', '/cli_chatter', 'std_msgs/msg/String', 'foo'],
+        ['topic', 'pub', '--once', '-w', '0', '/cli_chatter', 'std_msgs/msg/String', '{nope: 1}'],
+        ['topic', 'pub', '/cli_chatter', 'std_msgs/msg/Nope'],
+        ['topic', 'pub', '/cli_chatter', 'std_msgs/msg/String', '--max-wait-time-secs', '1'],
+        ['topic', 'pub', '--once', '--max-wait-time-secs', '0.3', '/cli_nobody', 'std_msgs/msg/String'])
+    assert_one_line_error(not_dict, 'The passed value needs to be a dictionary in YAML format')
+    assert bad_field == Result(1, '', "Failed to populate field: 'String' object has no attribute 'nope'\n")
+    assert_one_line_error(bad_type, 'The passed message type is invalid')
+    assert_one_line_error(max_wait, '--max-wait-time-secs option is only effective with '
+                                    '--wait-matching-subscriptions, --once or --times')
+    assert timed_out == Result(1, 'Waiting for at least 1 matching subscription(s)...\n',
+                               'Timed out waiting for subscribers: Expected 1 subcribers but only got 0 subscribers\n')
+
+
+STATS = r'\tmin: \d+\.\d{3}s max: \d+\.\d{3}s std dev: \d+\.\d{5}s window: \d+'
+
+
+def test_topic_hz_bw_delay() -> None:
+    hz, filtered, none, bw, delay = ptsmc_all(
+        ['topic', 'hz', '/effort_controller/commands', '--duration', '4'],
+        ['topic', 'hz', '/joint_states', '--duration', '4', '--filter', 'm.name[0] == "joint1"'],
+        ['topic', 'hz', '/joint_states', '--duration', '3', '--filter', 'False'],
+        ['topic', 'bw', '/joint_states', '--duration', '4'],
+        ['topic', 'delay', '/joint_states', '--duration', '4'])
+    for result in (hz, filtered):
+        assert result.returncode == 0, result.stderr
+        rates = re.findall(r'^average rate: (\d+\.\d{3})$', result.stdout, re.MULTILINE)
+        assert rates and 20.0 < float(rates[-1]) < 80.0, result.stdout
+        assert re.search(f'^{STATS}$', result.stdout, re.MULTILINE)
+    assert_one_line_error(none, 'No messages received on /joint_states')
+    assert bw.returncode == 0, bw.stderr
+    assert bw.stdout.startswith('Subscribed to [/joint_states]\n')
+    assert re.search(r'^\d+(\.\d\d)? K?B/s from \d+ messages\n\tMessage size mean: \d+(\.\d\d)? K?B '
+                     r'min: \d+(\.\d\d)? K?B max: \d+(\.\d\d)? K?B$', bw.stdout, re.MULTILINE), bw.stdout
+    assert delay.returncode == 0, delay.stderr
+    delays = re.findall(r'^average delay: (-?\d+\.\d{3})$', delay.stdout, re.MULTILINE)
+    assert delays and abs(float(delays[-1])) < 0.5, delay.stdout
+    assert re.search(f'^{STATS}$', delay.stdout, re.MULTILINE)

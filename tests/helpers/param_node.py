@@ -11,6 +11,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
 
 JOINTS = ['joint1', 'joint2']
 ARRAY_LENGTH = 200  # longer than ros2cli's 128-element truncation
@@ -40,6 +41,15 @@ class ParamNode(Node):
             Float64MultiArray, '/effort_controller/commands', 10)
         self._tick = 0
         self.create_timer(PERIOD, self._publish)
+        self.paused = False
+        self.create_service(SetBool, '~/pause', self._pause)
+        self.create_service(Trigger, '~/_hidden_reset', lambda request, response: response)
+
+    def _pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        self.paused = request.data
+        response.success = True
+        response.message = 'paused' if request.data else 'running'
+        return response
 
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
         for param in params:
