@@ -1,4 +1,4 @@
-"""Run the five benchmarks; stdout: one ``bench NAME: VALUE UNIT; ratio R vs COMPARISON`` line
+"""Run the six benchmarks; stdout: one ``bench NAME: VALUE UNIT; ratio R vs COMPARISON`` line
 each, nothing else. Details go to stderr and to a JSON file (default ``out/bench/bench.json``).
 
     python benchmarks/run_all.py [--quick] [--json PATH] [--only NAME ...]
@@ -17,6 +17,7 @@ import traceback
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+import bench_cli
 import bench_closed_loop
 import bench_controller
 import bench_montecarlo
@@ -25,7 +26,7 @@ import bench_ros_realtime
 from _common import ROOT, log, machine
 
 UNITS = {"controller_update": "us", "closed_loop_rtf": "sim s/wall s", "montecarlo": "runs/s",
-         "ros_lockstep": "sim s/wall s", "ros_realtime": "ms p50 latency"}
+         "ros_lockstep": "sim s/wall s", "ros_realtime": "ms p50 latency", "cli_node_list_warm": "s"}
 
 
 def benchmarks(quick: bool):
@@ -38,6 +39,7 @@ def benchmarks(quick: bool):
         "ros_lockstep": lambda: bench_ros_lockstep.run(seconds=3.0 if quick else 6.0,
                                                        round_trips=1000 if quick else 3000),
         "ros_realtime": lambda: bench_ros_realtime.run(seconds=3.0 if quick else 8.0, warmup=1.0 if quick else 2.0),
+        "cli_node_list_warm": lambda: bench_cli.run(rounds=2 if quick else 5),
     }
 
 

@@ -344,10 +344,13 @@ def test_topic_echo_options() -> None:
 
 
 def test_topic_pub_and_echo() -> None:
-    """pub --once waits for the echo's subscription; the output is ros2's, line for line."""
+    """pub --once waits for the echo's subscription; the output is ros2's, line for line. As in
+    ros2's test, the message is latched (the echo's reader may match after the writer saw it)."""
+    latched = ['--qos-reliability', 'reliable', '--qos-durability', 'transient_local']
     echo, pub, times = ptsmc_all(
-        ['topic', 'echo', '/cli_chatter', 'std_msgs/msg/String', '--once', '--qos-reliability', 'reliable'],
-        ['topic', 'pub', '--once', '/cli_chatter', 'std_msgs/msg/String', '{data: foo}'],
+        ['topic', 'echo', '/cli_chatter', 'std_msgs/msg/String', '--once', *latched],
+        ['topic', 'pub', '--once', '--keep-alive', '3', *latched, '/cli_chatter', 'std_msgs/msg/String',
+         '{data: foo}'],
         ['topic', 'pub', '-t', '3', '-r', '20', '-p', '2', '-w', '0', '/cli_stamped',
          'sensor_msgs/msg/JointState', '{header: auto, name: [a], position: [1]}'])
     assert echo == Result(0, 'data: foo\n---\n', '')
@@ -384,11 +387,11 @@ STATS = r'\tmin: \d+\.\d{3}s max: \d+\.\d{3}s std dev: \d+\.\d{5}s window: \d+'
 
 def test_topic_hz_bw_delay() -> None:
     hz, filtered, none, bw, delay = ptsmc_all(
-        ['topic', 'hz', '/effort_controller/commands', '--duration', '4'],
-        ['topic', 'hz', '/joint_states', '--duration', '4', '--filter', 'm.name[0] == "joint1"'],
-        ['topic', 'hz', '/joint_states', '--duration', '3', '--filter', 'False'],
-        ['topic', 'bw', '/joint_states', '--duration', '4'],
-        ['topic', 'delay', '/joint_states', '--duration', '4'])
+        ['topic', 'hz', '/effort_controller/commands', '--duration', '8'],
+        ['topic', 'hz', '/joint_states', '--duration', '8', '--filter', 'm.name[0] == "joint1"'],
+        ['topic', 'hz', '/joint_states', '--duration', '8', '--filter', 'False'],
+        ['topic', 'bw', '/joint_states', '--duration', '8'],
+        ['topic', 'delay', '/joint_states', '--duration', '8'])
     for result in (hz, filtered):
         assert result.returncode == 0, result.stderr
         rates = re.findall(r'^average rate: (\d+\.\d{3})$', result.stdout, re.MULTILINE)

@@ -13,6 +13,8 @@ import sys
 from collections.abc import Callable
 
 #: a verb returns its exit status, or (as ros2cli's verbs) a message: printed on stderr, status 1
+#: ros2 topic echo's default --truncate-length (rosidl_runtime_py's too)
+DEFAULT_TRUNCATE_LENGTH = 128
 Verb = Callable[[argparse.Namespace], 'int | str | None']
 
 

@@ -20,7 +20,8 @@ import numpy
 import yaml
 from rosidl_parser import definition
 
-DEFAULT_TRUNCATE_LENGTH = 128
+from ptsmc_ros.cli.base import DEFAULT_TRUNCATE_LENGTH  # noqa: F401 - re-exported
+
 _SEQUENCES = (list, tuple, array.array, numpy.ndarray)
 
 

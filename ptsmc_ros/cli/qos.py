@@ -2,21 +2,26 @@
 
 As ros2topic: a preset (``--qos-profile``) with per-policy overrides; without overrides ``echo``
 adapts reliability and durability to the publishers it finds, so it connects to all of them.
+The option choices are rclpy's short keys, spelled out so that building the parser needs no
+rclpy (a test checks them against rclpy).
 """
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rclpy.duration import Duration
-from rclpy.qos import (
-    QoSDurabilityPolicy,
-    QoSHistoryPolicy,
-    QoSLivelinessPolicy,
-    QoSPresetProfiles,
-    QoSProfile,
-    QoSReliabilityPolicy,
-)
+if TYPE_CHECKING:
+    from rclpy.qos import QoSProfile
+
+#: rclpy.qos short keys: QoSPresetProfiles and each policy's
+CHOICES = {
+    'profile': ['unknown', 'default', 'system_default', 'sensor_data', 'services_default',
+                'parameters', 'parameter_events', 'action_status_default', 'best_available'],
+    'history': ['system_default', 'keep_last', 'keep_all', 'unknown'],
+    'reliability': ['system_default', 'reliable', 'best_effort', 'unknown', 'best_available'],
+    'durability': ['system_default', 'transient_local', 'volatile', 'unknown', 'best_available'],
+    'liveliness': ['system_default', 'automatic', 'manual_by_topic', 'unknown', 'best_available'],
+}
 
 _OVERRIDES = ('qos_reliability', 'qos_durability', 'qos_depth', 'qos_history', 'qos_liveliness',
               'qos_liveliness_lease_duration_seconds')
@@ -24,25 +29,23 @@ _OVERRIDES = ('qos_reliability', 'qos_durability', 'qos_depth', 'qos_history', '
 
 def add_qos_arguments(parser: argparse.ArgumentParser, verb: str, default_profile: str) -> None:
     """``--qos-profile`` and the per-policy ``--qos-*`` overrides, for ``subscribe``/``publish``."""
-    default = QoSPresetProfiles.get_from_short_key(default_profile)
     parser.add_argument(
-        '--qos-profile', choices=QoSPresetProfiles.short_keys(), default=default_profile,
+        '--qos-profile', choices=CHOICES['profile'], default=default_profile,
         help=f'Quality of service preset profile to {verb} with (default: {default_profile})')
     parser.add_argument(
         '--qos-depth', metavar='N', type=int,
         help=f'Queue size setting to {verb} with (overrides depth value of --qos-profile option)')
     parser.add_argument(
-        '--qos-history', choices=QoSHistoryPolicy.short_keys(),
+        '--qos-history', choices=CHOICES['history'],
         help=f'History of samples setting to {verb} with (overrides history value of '
-             f'--qos-profile option, default: {default.history.short_key})')
-    for policy, enum in (('reliability', QoSReliabilityPolicy),
-                         ('durability', QoSDurabilityPolicy)):
+             '--qos-profile option, default: keep_last)')  # both presets used keep the last N
+    for policy in ('reliability', 'durability'):
         parser.add_argument(
-            f'--qos-{policy}', choices=enum.short_keys(),
+            f'--qos-{policy}', choices=CHOICES[policy],
             help=f'Quality of service {policy} setting to {verb} with (overrides {policy} value '
                  'of --qos-profile option, default: Compatible profile with running endpoints )')
     parser.add_argument(
-        '--qos-liveliness', choices=QoSLivelinessPolicy.short_keys(),
+        '--qos-liveliness', choices=CHOICES['liveliness'],
         help=f'Quality of service liveliness setting to {verb} with (overrides liveliness value '
              'of --qos-profile option')
     parser.add_argument(
@@ -53,6 +56,8 @@ def add_qos_arguments(parser: argparse.ArgumentParser, verb: str, default_profil
 
 def _preset(short_key: str) -> QoSProfile:
     """A copy of a preset (the presets are shared objects)."""
+    from rclpy.qos import QoSPresetProfiles, QoSProfile
+
     preset = QoSPresetProfiles.get_from_short_key(short_key)
     return QoSProfile(**{slot[1:]: getattr(preset, slot[1:]) for slot in preset.__slots__})
 
@@ -63,6 +68,9 @@ def has_overrides(args: argparse.Namespace) -> bool:
 
 def profile_from_args(args: argparse.Namespace) -> QoSProfile:
     """The preset with the given overrides (ros2topic's profile_configure_short_keys)."""
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSLivelinessPolicy, QoSReliabilityPolicy
+
     profile = _preset(args.qos_profile)
     if args.qos_history:
         profile.history = QoSHistoryPolicy.get_from_short_key(args.qos_history)
@@ -84,6 +92,8 @@ def profile_from_args(args: argparse.Namespace) -> QoSProfile:
 
 def subscription_profile(args: argparse.Namespace, publishers: list[dict[str, Any]]) -> QoSProfile:
     """Overrides if given, else the preset made compatible with every publisher (ros2 echo)."""
+    from rclpy.qos import QoSDurabilityPolicy, QoSReliabilityPolicy
+
     if has_overrides(args):
         return profile_from_args(args)
     profile = _preset(args.qos_profile)

@@ -9,6 +9,8 @@ import time
 from ptsmc_ros.cli.base import CliError, add_strategy_arguments, guarded
 from ptsmc_ros.cli.graph import DISCOVERY_TIME, names_and_types, open_graph, types_of
 
+RESPONSE_MATCH_TIME = 0.3
+
 
 def _services(args: argparse.Namespace, settle: bool = True) -> list[list]:
     with open_graph(args) as graph:
@@ -81,6 +83,9 @@ def _call(args: argparse.Namespace) -> int | str | None:
         if not client.service_is_ready():
             print('waiting for service to become available...')
             s.wait_for(client.service_is_ready, float('inf'))
+            # "ready" is the request path matched; give the response path the same chance, or a
+            # response sent before it matched is lost and the call waits forever
+            s.spin_for(RESPONSE_MATCH_TIME)
         while True:
             print(f'requester: making request: {request!r}\n')
             last_call = time.monotonic()

@@ -7,17 +7,22 @@ import math
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import yaml
-from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
-
-from ptsmc_ros.cli._ros import Session
-from ptsmc_ros.cli.base import CliError, add_strategy_arguments, guarded, nonnegative_int, positive_float, positive_int
+from ptsmc_ros.cli.base import (
+    DEFAULT_TRUNCATE_LENGTH,
+    CliError,
+    add_strategy_arguments,
+    guarded,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
 from ptsmc_ros.cli.graph import DISCOVERY_TIME, node_session, open_graph
-from ptsmc_ros.cli.msg_yaml import DEFAULT_TRUNCATE_LENGTH, import_interface, message_to_csv, message_to_yaml
 from ptsmc_ros.cli.qos import add_qos_arguments, subscription_profile
-from ptsmc_ros.cli.topic_lookup import expand_topic, message_class
+
+if TYPE_CHECKING:
+    from ptsmc_ros.cli._ros import Session
 
 
 def message_filter(expression: str | None) -> Callable[[Any], bool] | None:
@@ -32,6 +37,9 @@ class Printer:
     """Formats and prints each accepted message; counts them."""
 
     def __init__(self, args: argparse.Namespace, field: list[str]) -> None:
+        from ptsmc_ros.cli import msg_yaml
+
+        self.to_yaml, self.to_csv = msg_yaml.message_to_yaml, msg_yaml.message_to_csv
         self.args = args
         self.field = field
         self.accept = message_filter(args.filter_expr)
@@ -56,15 +64,21 @@ class Printer:
                 print('---Message data:---')
             print(selected, end='\n---\n')
         elif self.args.csv:
-            text = message_to_csv(selected, **self.options)
+            text = self.to_csv(selected, **self.options)
             if self.args.include_message_info:
                 text = f'{",".join(str(x) for x in info.values())},{text}'
             print(text)
         else:
             if self.args.include_message_info:
-                print(yaml.dump(info), end='---\n')
-            print(message_to_yaml(selected, flow_style=self.args.flow_style, **self.options),
+                print(_yaml_dump(info), end='---\n')
+            print(self.to_yaml(selected, flow_style=self.args.flow_style, **self.options),
                   end='---\n')
+
+
+def _yaml_dump(value: Any) -> str:
+    import yaml
+
+    return yaml.dump(value)
 
 
 def _message_lost(status: Any) -> None:
@@ -74,6 +88,8 @@ def _message_lost(status: Any) -> None:
 
 def _subscribe(s: Session, msg_class: type, topic: str, printer: Printer, qos: Any,
                args: argparse.Namespace) -> None:
+    from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
+
     events = None if args.no_lost_messages else SubscriptionEventCallbacks(
         message_lost=_message_lost)
     try:
@@ -84,6 +100,9 @@ def _subscribe(s: Session, msg_class: type, topic: str, printer: Printer, qos: A
 
 
 def _echo(args: argparse.Namespace) -> int:
+    from ptsmc_ros.cli.msg_yaml import import_interface
+    from ptsmc_ros.cli.topic_lookup import expand_topic, message_class
+
     field = []
     if args.field is not None:
         field = [part for part in args.field.split('.') if part]

@@ -6,11 +6,7 @@ import sys
 import time
 from typing import Any
 
-import yaml
-
-from ptsmc_ros.cli._ros import session
 from ptsmc_ros.cli.base import CliError, add_direct_arguments, guarded, nonnegative_int, positive_float
-from ptsmc_ros.cli.msg_yaml import import_interface, set_message_fields
 from ptsmc_ros.cli.qos import add_qos_arguments, profile_from_args
 
 #: ros2cli's DirectNode spins this long before the verb runs (discovery of the subscribers)
@@ -20,6 +16,8 @@ _WAIT_STEP = 0.1
 
 def parse_values(text: str) -> Any:
     """The YAML of a message or request argument (one-line error for invalid YAML)."""
+    import yaml
+
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as error:
@@ -41,6 +39,9 @@ def _wait_for_subscriptions(publisher: Any, wanted: int, max_wait: float | None)
 
 
 def _pub(args: argparse.Namespace) -> int | str | None:
+    from ptsmc_ros.cli._ros import session
+    from ptsmc_ros.cli.msg_yaml import import_interface, set_message_fields
+
     qos = profile_from_args(args)
     times = 1 if args.once else args.times
     text = sys.stdin.read() if args.stdin else args.values

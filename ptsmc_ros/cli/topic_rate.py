@@ -13,16 +13,20 @@ import time
 from collections import deque
 from collections.abc import Callable
 from contextlib import ExitStack
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rclpy.qos import qos_profile_sensor_data
-from rclpy.time import Time
-
-from ptsmc_ros.cli._ros import Session
 from ptsmc_ros.cli.base import CliError, add_direct_arguments, guarded, positive_float, positive_int
 from ptsmc_ros.cli.graph import DISCOVERY_TIME, node_session, open_graph
 from ptsmc_ros.cli.topic_echo import message_filter
-from ptsmc_ros.cli.topic_lookup import expand_topic, wait_for_message_class
+
+if TYPE_CHECKING:
+    from ptsmc_ros.cli._ros import Session
+
+
+def _sensor_data() -> Any:
+    from rclpy.qos import qos_profile_sensor_data
+
+    return qos_profile_sensor_data
 
 NS = 1_000_000_000
 
@@ -138,6 +142,8 @@ def _listen(args: argparse.Namespace, subscribe: Callable[[Session, str, type], 
             final: Callable[[Session], str | None], period: float = 1.0) -> int:
     """Find the topic, subscribe, print ``every_second()`` (every ``period`` s) until Ctrl-C or
     ``--duration``, then ``final()``."""
+    from ptsmc_ros.cli.topic_lookup import expand_topic, wait_for_message_class
+
     deadline = math.inf if args.duration is None else time.monotonic() + args.duration
     printed = False
 
@@ -188,7 +194,7 @@ def _hz(args: argparse.Namespace) -> int:
         def received(msg: Any) -> None:
             if accept is None or accept(msg):
                 window.tick(_clock_ns(s, args.use_wtime))
-        s.node.create_subscription(msg_class, topic, received, qos_profile_sensor_data,
+        s.node.create_subscription(msg_class, topic, received, _sensor_data(),
                                    raw=accept is None)
 
     # the statistics are due once per second of message receive time: check after each spin
@@ -203,8 +209,9 @@ def _delay(args: argparse.Namespace) -> int:
         def received(msg: Any) -> None:
             if not hasattr(msg, 'header'):
                 raise CliError('msg does not have header')
-            window.tick(_clock_ns(s), Time.from_msg(msg.header.stamp).nanoseconds)
-        s.node.create_subscription(msg_class, topic, received, qos_profile_sensor_data)
+            stamp = msg.header.stamp
+            window.tick(_clock_ns(s), stamp.sec * NS + stamp.nanosec)
+        s.node.create_subscription(msg_class, topic, received, _sensor_data())
 
     return _listen(args, subscribe, lambda s: window.report(), lambda s: window.report(True))
 
@@ -215,7 +222,7 @@ def _bw(args: argparse.Namespace) -> int:
     def subscribe(s: Session, topic: str, msg_class: type) -> None:
         s.node.create_subscription(
             msg_class, topic, lambda data: window.tick(_clock_ns(s), len(data)),
-            qos_profile_sensor_data, raw=True)
+            _sensor_data(), raw=True)
         print(f'Subscribed to [{topic}]', flush=True)
 
     return _listen(args, subscribe, lambda s: window.report(_clock_ns(s)), lambda s: None)
