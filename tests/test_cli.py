@@ -72,8 +72,11 @@ def target() -> Iterator[subprocess.Popen]:
 
 
 def test_param_list() -> None:
-    plain, typed = ptsmc_all(['param', 'list', NODE], ['param', 'list', 'cli_test_node',
-                                                       '--param-type'])
+    plain, typed, filtered, everything = ptsmc_all(
+        ['param', 'list', NODE], ['param', 'list', 'cli_test_node', '--param-type'],
+        ['param', 'list', NODE, '--filter', 'l|co', '--param-type'], ['param', 'list'])
+    assert filtered == Result(0, '  count (type: integer)\n  limits.upper (type: double)\n', '')
+    assert f'{NODE}:\n{plain.stdout}' in everything.stdout
     assert plain.returncode == 0, plain.stderr
     names = plain.stdout.splitlines()
     assert names == sorted(names)

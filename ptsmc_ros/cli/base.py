@@ -110,3 +110,13 @@ def add_strategy_arguments(parser: argparse.ArgumentParser, spin_time: float) ->
     add_direct_arguments(parser, spin_time)
     parser.add_argument(
         '--no-daemon', action='store_true', help='Do not spawn nor use an already running daemon')
+
+
+def add_values_arguments(parser: argparse.ArgumentParser, what: str, example: str) -> None:
+    """``values`` (YAML, default ``{}``) or ``--stdin``: the fields of a message or request."""
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument(
+        'values', nargs='?', default='{}',
+        help=f"Values to fill the {what} with in YAML format (e.g. '{example}'), otherwise the "
+             f'{what} will be published with default values')
+    source.add_argument('--stdin', action='store_true', help='Read values from standard input')

@@ -99,22 +99,12 @@ def subscription_profile(args: argparse.Namespace, publishers: list[dict[str, An
     profile = _preset(args.qos_profile)
     if not publishers:
         return profile
-    reliable = sum(p['qos']['reliability'] == 'RELIABLE' for p in publishers)
-    latched = sum(p['qos']['durability'] == 'TRANSIENT_LOCAL' for p in publishers)
-    if reliable == len(publishers):
-        profile.reliability = QoSReliabilityPolicy.RELIABLE
-    else:
-        if reliable:
-            print('Some, but not all, publishers are offering QoSReliabilityPolicy.RELIABLE. '
-                  'Falling back to QoSReliabilityPolicy.BEST_EFFORT as it will connect '
-                  'to all publishers')
-        profile.reliability = QoSReliabilityPolicy.BEST_EFFORT
-    if latched == len(publishers):
-        profile.durability = QoSDurabilityPolicy.TRANSIENT_LOCAL
-    else:
-        if latched:
-            print('Some, but not all, publishers are offering QoSDurabilityPolicy.TRANSIENT_LOCAL. '
-                  'Falling back to QoSDurabilityPolicy.VOLATILE as it will connect '
-                  'to all publishers')
-        profile.durability = QoSDurabilityPolicy.VOLATILE
+    for policy, enum, strong, weak in (
+            ('reliability', QoSReliabilityPolicy, 'RELIABLE', 'BEST_EFFORT'),
+            ('durability', QoSDurabilityPolicy, 'TRANSIENT_LOCAL', 'VOLATILE')):
+        offering = sum(p['qos'][policy] == strong for p in publishers)
+        if 0 < offering < len(publishers):
+            print(f'Some, but not all, publishers are offering QoS{enum.__name__}.{strong}. Falling back '
+                  f'to QoS{enum.__name__}.{weak} as it will connect to all publishers')
+        setattr(profile, policy, enum[strong] if offering == len(publishers) else enum[weak])
     return profile

@@ -6,7 +6,7 @@ import importlib
 import sys
 import time
 
-from ptsmc_ros.cli.base import CliError, add_strategy_arguments, guarded
+from ptsmc_ros.cli.base import CliError, add_strategy_arguments, add_values_arguments, guarded
 from ptsmc_ros.cli.graph import DISCOVERY_TIME, names_and_types, open_graph, types_of
 
 RESPONSE_MATCH_TIME = 0.3
@@ -96,9 +96,12 @@ def _call(args: argparse.Namespace) -> int | str | None:
             s.spin_for(max(0.0, last_call + period - time.monotonic()))
 
 
-def _hidden_option(parser: argparse.ArgumentParser) -> None:
+def _hidden_option(parser: argparse.ArgumentParser, verb: bool = True) -> None:
+    """``--include-hidden-services`` on the command and (repeated, as ros2cli does) on a verb; the verb's
+    copy has no default, so it does not reset the command's."""
     parser.add_argument(
-        '--include-hidden-services', action='store_true', help='Consider hidden services as well')
+        '--include-hidden-services', action='store_true', default=argparse.SUPPRESS if verb else False,
+        help='Consider hidden services as well')
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -106,7 +109,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     command = subparsers.add_parser(
         'service', help='Various service related sub-commands',
         description='Various service related sub-commands')
-    _hidden_option(command)
+    _hidden_option(command, verb=False)
     verbs = command.add_subparsers(dest='verb', metavar='VERB', required=True)
 
     parser = verbs.add_parser('list', help='Output a list of available services')
@@ -140,12 +143,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         'service_name', help="Name of the ROS service to call to (e.g. '/add_two_ints')")
     parser.add_argument('service_type', help="Type of the ROS service (e.g. 'std_srvs/srv/Empty')")
-    source = parser.add_mutually_exclusive_group()
-    source.add_argument(
-        'values', nargs='?', default='{}',
-        help="Values to fill the service request with in YAML format (e.g. '{a: 1, b: 2}'), "
-             'otherwise the service request will be published with default values')
-    source.add_argument('--stdin', action='store_true', help='Read values from standard input')
+    add_values_arguments(parser, 'service request', '{a: 1, b: 2}')
     parser.add_argument(
         '-r', '--rate', metavar='N', type=float, help='Repeat the call at a specific rate in Hz')
     parser.set_defaults(func=guarded(_call))

@@ -98,9 +98,12 @@ def _find(args: argparse.Namespace) -> int:
     return 0
 
 
-def _hidden_option(parser: argparse.ArgumentParser) -> None:
+def _hidden_option(parser: argparse.ArgumentParser, verb: bool = True) -> None:
+    """``--include-hidden-topics`` on the command and (repeated, as ros2cli does) on a verb; the verb's
+    copy has no default, so it does not reset the command's."""
     parser.add_argument(
-        '--include-hidden-topics', action='store_true', help='Consider hidden topics as well')
+        '--include-hidden-topics', action='store_true', default=argparse.SUPPRESS if verb else False,
+        help='Consider hidden topics as well')
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -110,7 +113,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     command = subparsers.add_parser(
         'topic', help='Various topic related sub-commands',
         description='Various topic related sub-commands')
-    _hidden_option(command)
+    _hidden_option(command, verb=False)
     verbs = command.add_subparsers(dest='verb', metavar='VERB', required=True)
 
     parser = verbs.add_parser('list', help='Output a list of available topics')

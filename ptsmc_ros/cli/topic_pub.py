@@ -6,7 +6,14 @@ import sys
 import time
 from typing import Any
 
-from ptsmc_ros.cli.base import CliError, add_direct_arguments, guarded, nonnegative_int, positive_float
+from ptsmc_ros.cli.base import (
+    CliError,
+    add_direct_arguments,
+    add_values_arguments,
+    guarded,
+    nonnegative_int,
+    positive_float,
+)
 from ptsmc_ros.cli.qos import add_qos_arguments, profile_from_args
 
 #: ros2cli's DirectNode spins this long before the verb runs (discovery of the subscribers)
@@ -94,12 +101,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
     parser = verbs.add_parser('pub', help='Publish a message to a topic')
     parser.add_argument('topic_name', help="Name of the ROS topic to publish to (e.g. '/chatter')")
     parser.add_argument('message_type', help="Type of the ROS message (e.g. 'std_msgs/String')")
-    source = parser.add_mutually_exclusive_group()
-    source.add_argument(
-        'values', nargs='?', default='{}',
-        help="Values to fill the message with in YAML format (e.g. 'data: Hello World'), "
-             'otherwise the message will be published with default values')
-    source.add_argument('--stdin', action='store_true', help='Read values from standard input')
+    add_values_arguments(parser, 'message', 'data: Hello World')
     parser.add_argument(
         '-r', '--rate', metavar='N', type=positive_float, default=1.0,
         help='Publishing rate in Hz (default: 1)')
