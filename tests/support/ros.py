@@ -84,21 +84,53 @@ def logs(procs: list[Proc]) -> str:
     return "\n".join(f"--- {p.name}\n{p.log.read_text()}" for p in procs)
 
 
-def ptsmc_all(*commands: list[str], timeout: float = 60.0) -> list[subprocess.CompletedProcess]:
-    """Run several ``ptsmc`` invocations concurrently (each discovers the graph on its own)."""
-    procs = [subprocess.Popen([*PTSMC, *c], cwd=REPO, env=ENV, text=True, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE) for c in commands]
+class Result(NamedTuple):
+    """A finished ``ptsmc`` call (compares equal to ``Result(code, stdout, stderr)``)."""
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def ptsmc_all(*commands: list[str], timeout: float = 60.0, stdin: str | None = None) -> list[Result]:
+    """Run several ``ptsmc`` invocations concurrently (``stdin`` is given to each)."""
+    procs = [subprocess.Popen([*PTSMC, *c], cwd=REPO, env=ENV, text=True, stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE) for c in commands]
     done = []
     try:
-        for c, p in zip(commands, procs):
-            stdout, stderr = p.communicate(timeout=timeout)
-            done.append(subprocess.CompletedProcess(c, p.returncode, stdout, stderr))
+        for p in procs:
+            stdout, stderr = p.communicate(stdin, timeout=timeout)
+            done.append(Result(p.returncode, stdout, stderr))
     finally:
         for p in procs:
             if p.poll() is None:
                 p.kill()
                 p.wait()
     return done
+
+
+def ptsmc(*argv: str) -> Result:
+    return ptsmc_all(list(argv))[0]
+
+
+def assert_one_line_error(result: Result, message: str) -> None:
+    """ros2cli's failure: status 1, nothing on stdout, ``message`` as the one stderr line."""
+    assert (result.returncode, result.stdout, result.stderr) == (1, "", message + "\n"), result
+
+
+@contextmanager
+def helper_node(name: str) -> Iterator[subprocess.Popen]:
+    """``tests/helpers/param_node.py NAME``: typed parameters, two 50 Hz topics, a pause service."""
+    proc = subprocess.Popen([sys.executable, str(REPO / "tests" / "helpers" / "param_node.py"), name],
+                            cwd=REPO, env=ENV)
+    try:
+        yield proc
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
 
 
 # -- the probe --------------------------------------------------------------------------------
