@@ -151,6 +151,20 @@ ptsmc_controller:
     max_time_jump: 0.5
     # policy on a time jump: reset (integrators and adaptive estimates back to their initial values) or keep (estimates kept; a step backwards still restarts the reference); one of `reset`, `keep`
     on_time_jump: reset
+    # more time jumps than this within a second mean two sources on /joint_states: the stale_output is sent and /diagnostics is ERROR until a second passes without one; [1, 1000]
+    max_time_jumps: 3
+    # SCHED_FIFO priority of the node's threads, e.g. 50 for realtime operation; 0 = normal scheduling (in lockstep FIFO doubles the CPU per cycle); [0, 99]; read-only
+    thread_priority: 0
+    # CPUs the node's threads run on; empty = all; [0, 4095]; read-only
+    # cpu_affinity: []  (not set: the default)
+    # window of the loop statistics on /diagnostics [s]; [0.1, 60]
+    diagnostics_window: 1.0
+    # share of overrun cycles in the window (controller: skipped states; sim in realtime: steps on a stale command) above which /diagnostics is WARN; [0, 1]
+    overrun_warn: 0.01
+    # share of overrun cycles in the window above which /diagnostics is ERROR; [0, 1]
+    overrun_error: 0.1
+    # share of commands clamped at the effort limit in the window above which /diagnostics is WARN (while saturated the predefined-time bound does not hold); [0, 1]
+    clamp_warn: 0.01
 
 sim_robot:
   ros__parameters:
@@ -188,5 +202,19 @@ sim_robot:
     start_paused: false
     # clamp on the applied torque per joint (one value = all joints); empty = the model's limits [N m or N]; > 0; inf = no limit
     # effort_limit: []  (not set: the default)
+    # realtime: hold the initial state (and keep publishing it) until the first valid command arrives, instead of integrating with zero torque
+    wait_for_first_command: true
+    # SCHED_FIFO priority of the node's threads, e.g. 50 for realtime operation; 0 = normal scheduling (in lockstep FIFO doubles the CPU per cycle); [0, 99]; read-only
+    thread_priority: 0
+    # CPUs the node's threads run on; empty = all; [0, 4095]; read-only
+    # cpu_affinity: []  (not set: the default)
+    # window of the loop statistics on /diagnostics [s]; [0.1, 60]
+    diagnostics_window: 1.0
+    # share of overrun cycles in the window (controller: skipped states; sim in realtime: steps on a stale command) above which /diagnostics is WARN; [0, 1]
+    overrun_warn: 0.01
+    # share of overrun cycles in the window above which /diagnostics is ERROR; [0, 1]
+    overrun_error: 0.1
+    # share of commands clamped at the effort limit in the window above which /diagnostics is WARN (while saturated the predefined-time bound does not hold); [0, 1]
+    clamp_warn: 0.01
     # external torque terms, summed: none, example3, example5, example6, or 'kind: {options}' with kind in sine, step, ramp, noise (+ t_start, duration); empty = none
     disturbance: [example3]

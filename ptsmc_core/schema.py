@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 #: Field kinds, named as ROS 2 parameter types.
-KINDS = ("double", "integer", "bool", "string", "double_array", "string_array")
+KINDS = ("double", "integer", "bool", "string", "double_array", "integer_array", "string_array")
 
 
 def _fmt(x: Any) -> str:
@@ -127,6 +127,10 @@ class Field:
             if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in items):
                 raise bad
             return tuple(float(v) for v in items)
+        if k == "integer_array":
+            if any(isinstance(v, bool) or not isinstance(v, int) for v in items):
+                raise bad
+            return tuple(int(v) for v in items)
         if any(not isinstance(v, str) for v in items):
             raise bad
         return tuple(items)
@@ -149,6 +153,10 @@ class Field:
                 return err
         if self.kind == "integer" and self.interval is not None and not self.interval.contains(value):
             return f"{self.name} = {_fmt(value)} {self.interval.describe()}"
+        if self.kind == "integer_array" and self.interval is not None:
+            for i, v in enumerate(value):
+                if not self.interval.contains(v):
+                    return f"{self.name}[{i}] = {v} {self.interval.describe()}"
         if self.kind == "double_array":
             for i, v in enumerate(value):
                 err = self._number_error(f"{self.name}[{i}]", v)

@@ -1,71 +1,44 @@
 """``sim_robot``: the true robot model, integrated with the core's plant step, over ROS 2.
 
-Publishes ``/clock``, ``/joint_states`` (stamped with sim time; ``effort`` = the torque applied
-over the step that ended at this state) and ``~/disturbance`` (JointState ``effort`` = the
-external torque at the state's time); applies ``/effort_controller/commands``
-(Float64MultiArray, order = ``joints``). ``/clock`` and ``~/disturbance`` are published (one per
-state, as ``/joint_states``) only while they have a subscriber (``get_subscription_count()``
-checked at every state: a publication nobody has matched reaches nobody); ``~/disturbance`` and
-``/diagnostics`` go without rclpy's default QoS-event handlers (:func:`ptsmc_ros.runtime.diagnostics.no_events`).
+Publishes ``/joint_states`` (stamped with sim time; ``effort`` = the torque applied over the step
+that ended at this state), ``/clock`` and ``~/disturbance`` (``effort`` = the external torque at
+the state's time; these two only while subscribed), serialized by hand from preallocated buffers;
+takes the effort commands of :mod:`.commands` (the stamped one while a stamped publisher exists,
+else the plain ros2_control one), run-time efforts (:mod:`.efforts`) and ``~/reset``
+(std_srvs/Trigger: back to q0, dq0, t = 0, run-time efforts cleared) and ``~/pause``
+(std_srvs/SetBool).
 
 Modes:
 
-- ``lockstep``: publish state k, wait for the next command message, step with it, publish
-  state k+1. Stepping starts once a controller is matched (a publisher on the command topic and
-  a subscriber on ``/joint_states``). With no command within ``command_timeout`` (wall time) the
-  same state (same stamp) is published again; the controller computes once per stamp, so a
-  repeat only reaches a controller that missed it. Results do not depend on CPU speed.
-- ``realtime``: wall-clock pacing (``real_time_factor``), a fixed number of RK4 sub-steps per
-  control period, the latest command held (zero effort once older than ``command_timeout``).
+- ``lockstep``: publish state k, wait for its command, step with it, publish state k+1. Stepping
+  starts once a controller is matched. A stamped command is applied only if it answers the waiting
+  state (:class:`~.commands.CommandGate`); anything else is counted and never applied, so the loop
+  cannot drift out of step. With no command within ``command_timeout`` (wall time) the same state
+  (same stamp) is published again (the controller answers a repeated stamp with the same command);
+  after ``2 command_timeout`` the loop is reported stalled (ERROR). Results do not depend on CPU speed.
+- ``realtime``: wall-clock pacing (``real_time_factor``), ``dt_plant`` RK4 steps per control period,
+  the latest command held (zero effort once older than ``command_timeout``). With
+  ``wait_for_first_command`` the plant holds its initial state, publishing it every period, until
+  the first valid command arrives. A step taken before the command for the latest state arrived
+  is an overrun.
 
-Run-time disturbances, like Gazebo's ApplyJointEffort: ``~/apply_joint_effort``
-(trajectory_msgs/JointTrajectory): ``joint_names`` + per point ``effort`` (added torque);
-``header.stamp`` = start on the sim clock (zero = now); point i acts from the previous point's
-``time_from_start`` (0 for the first) to its own, both counted from the start (bounds a quarter
-plant step early, so that no RK stage time ties with one). A single point with
-``time_from_start`` = 0 acts until ``~/reset``; a message without points clears every run-time
-effort. JointState has no duration field, hence this type.
-
-``/diagnostics`` (1 Hz, ``sim_robot: plant``) also counts since start (not reset by ``~/reset``):
-``steps`` (control periods integrated), ``states_published`` (re-sends included),
-``states_resent`` (lockstep re-sends), ``commands_received`` (valid ones) and
-``commands_unexpected`` (lockstep: a valid command with no state waiting for one, not applied).
-In a lockstep run of N periods without faults: N steps, N + 1 states, one command per state.
-
-Faults:
-
-- Bad commands (wrong length, NaN/inf) are dropped and counted; the last valid command stays in
-  effect (realtime: it is held, subject to ``command_timeout``; lockstep: the step keeps waiting
-  for a valid command and the state is re-sent after ``command_timeout``). A WARN is logged at most
-  once a second and ``/diagnostics`` (1 Hz, ``sim_robot: plant``) carries ``commands_dropped``
-  and ``last_drop_reason`` (WARN level while drops keep happening).
-- Controller death: realtime applies zero effort once the latest command is older than
-  ``command_timeout`` (and keeps stepping and publishing; diagnostics WARN "command timeout");
-  a restarted controller's commands are applied again as they arrive. Lockstep never steps
-  without a command: it re-publishes the same state every ``command_timeout`` until a command
-  arrives, so a restarted controller picks up at the state where the old one stopped.
-- A diverging plant (:class:`PlantDiverged`: a non-finite state after the RK4 step) stops the
-  stepping (and state publishing): one ERROR log line names the time, the last finite state is
-  kept (it was the last one published), ``/diagnostics`` reports ERROR until ``~/reset``; a
-  non-finite JointState is never published.
-
-Services: ``~/reset`` (std_srvs/Trigger: back to q0, dq0, t = 0, run-time efforts cleared; in
-lockstep the state at t = 0 goes out 0.1 s later, after any command still in flight),
-``~/pause`` (std_srvs/SetBool; in lockstep a command that arrives while paused is applied on
-resume).
+Faults: a bad command (wrong joints or length, NaN/inf, malformed) is dropped and counted, the last
+valid command stays in effect; two publishers on a command topic are reported (WARN). A diverging
+plant stops the stepping (ERROR until ``~/reset``); a non-finite JointState is never published.
+``/diagnostics`` (1 Hz, ``sim_robot: plant``): counters since start (not reset by ``~/reset``) and
+the loop timing of the last ``diagnostics_window`` (see docs/ros.md#diagnostics).
 """
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -74,20 +47,25 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ptsmc_core.disturbances import PiecewiseConstant
 from ptsmc_core.scenario import SIM_NODE, SIM_SCHEMA, SimConfig
+from ptsmc_core.scenario.names import COMMAND_TOPIC, STAMPED_COMMAND_TOPIC, STATE_TOPIC
 from ptsmc_core.sim.plant import PlantDiverged
-from ptsmc_ros.runtime.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, Status, fmt_stamp, no_events
+from ptsmc_ros.runtime.cdr import ClockBuilder, JointStateBuilder
+from ptsmc_ros.runtime.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, Status, fmt_stamp
+from ptsmc_ros.runtime.hotloop import HotLoop
+from ptsmc_ros.runtime.loop_stats import LoopStats
+from ptsmc_ros.runtime.outputs import Output
 from ptsmc_ros.runtime.parameters import SchemaParameters
 from ptsmc_ros.runtime.process import run_node
+from sim_robot_node.commands import Command, CommandGate, CommandInput
+from sim_robot_node.efforts import MAX_EFFORTS, effort_term
 
 #: Reliable like every ROS driver (REP 2003); a deep history so that a recorder that falls
 #: behind for a moment (rclpy stalls of ~0.1 s) loses nothing.
 STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-WATCHDOG_PERIOD = 0.01
+WATCH_PERIOD = 0.01  # lockstep watchdog and command-source check [s]
 RESET_QUIET = 0.1  # lockstep: wall time between ~/reset and the new first state
-MAX_CATCH_UP = 10  # realtime: control periods integrated per timer tick at most
-MAX_EFFORT_POINTS = 10_000  # points per ~/apply_joint_effort message
-MAX_EFFORTS = 100  # run-time efforts (messages) active at once
+MAX_CATCH_UP = 10  # realtime: control periods integrated per wake-up at most
 
 
 class SimRobot(Node):
@@ -95,6 +73,7 @@ class SimRobot(Node):
 
     def __init__(self) -> None:
         super().__init__(SIM_NODE)
+        self.lock = threading.Lock()  # the loop's state, shared with the executor thread's callbacks
         self.params = SchemaParameters(self, SIM_SCHEMA, check=lambda v: self.config.check(v),
                                        resolve=self._configure)
         v = self.params.values
@@ -108,42 +87,49 @@ class SimRobot(Node):
         self.lockstep = v["mode"] == "lockstep"
         self.paused = v["start_paused"]
         self._tau_applied = np.zeros(self.n)
-        self._started = False  # lockstep: the first state went out
+        self._clamped_last = False
+        self.input = CommandInput(self.joint_names)
+        self.gate = CommandGate()
+        self._started = False  # the first state went out
         self._restart_at = 0.0  # lockstep: not before this (monotonic) time
-        self._waiting = False  # lockstep: a state is out, its command has not arrived
-        self._pending: np.ndarray | None = None  # lockstep: command received, step not taken yet
         self._published_at = 0.0
-        self._latest = (np.zeros(self.n), -math.inf)  # realtime: (command, wall receive time)
+        self._resends = 0  # lockstep: consecutive re-sends of the waiting state
+        self._pending: np.ndarray | None = None  # lockstep: the matched command, not applied yet
+        self._latest: Command | None = None  # realtime: the command in effect
+        self._latest_at = -math.inf  # ... its wall receive time
+        self._published_ns = -1  # stamp of the state published last [ns]
         self._finished_logged = False
-        self._dropped = 0  # bad commands dropped since start
-        self._dropped_reported = 0  # ... at the last diagnostics message
+        self._dropped = 0
+        self._dropped_reported = 0
         self._drop_reason = ""
-        #: since start (not reset by ~/reset): control periods integrated, states published (each
-        #: lockstep re-send counted in both), valid commands received, and lockstep commands that
-        #: arrived with no state waiting for one (a duplicate or late command: not applied)
+        #: since start (not reset by ~/reset): control periods integrated, states published (re-sends
+        #: included), lockstep re-sends, valid commands received, realtime steps on a stale command
         self._counts = {"steps": 0, "states_published": 0, "states_resent": 0, "commands_received": 0,
-                        "commands_unexpected": 0}
-        self._diverged: str | None = None  # PlantDiverged message; stepping stopped until ~/reset
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
+                        "overruns": 0}
+        self._diverged: str | None = None
+        self._unmatched_reported = 0
+        self.loop_stats = LoopStats(v["diagnostics_window"])
+        self._next_watch = 0.0
+        self._next_step = math.inf  # realtime: the wall time of the next step
+        self._rtf = v["real_time_factor"]
 
-        self._clock_pub = self.create_publisher(ClockMsg, "/clock", STATE_QOS)
-        self._state_pub = self.create_publisher(JointState, "/joint_states", STATE_QOS)
-        self._dist_pub = self.create_publisher(JointState, "~/disturbance", STATE_QOS, event_callbacks=no_events())
-        # reused messages: publish() serializes at the call
-        self._state_msg = JointState(name=self.joint_names)
-        self._clock_msg = ClockMsg()
-        self._dist_msg = JointState(name=self.joint_names)
-        self._cmd_sub = self.create_subscription(
-            Float64MultiArray, "/effort_controller/commands", self._on_command, COMMAND_QOS)
+        self._state_out = Output(self, JointState, STATE_TOPIC, STATE_QOS)
+        self._clock_out = Output(self, ClockMsg, "/clock", STATE_QOS)
+        self._dist_out = Output(self, JointState, "~/disturbance", STATE_QOS, events=False)
+        self._state_msg = JointStateBuilder(self.joint_names, "", self.n, self.n, self.n)
+        self._dist_msg = JointStateBuilder(self.joint_names)
+        self._clock_msg = ClockBuilder()
+        self.hot = HotLoop(self)
+        self._stamped_sub = self.hot.subscribe(JointState, STAMPED_COMMAND_TOPIC, COMMAND_QOS, self._on_stamped)
+        self._plain_sub = None
+        self._sync_command_source()
         self.create_subscription(JointTrajectory, "~/apply_joint_effort", self._on_apply_effort, COMMAND_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
-        DiagnosticsPublisher(self, "plant", self.robot.label, self._diagnostics)
-        if self.lockstep:
-            self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=steady)
-        else:
+        self.diagnostics = DiagnosticsPublisher(self, "plant", self.robot.label, self._diagnostics)
+        self.outputs = (self._state_out, self._clock_out, self._dist_out, self.diagnostics.output)
+        if not self.lockstep:
             self._rebase()
-            self._timer = self.create_timer(v["dt_control"] / v["real_time_factor"], self._tick, clock=steady)
         self.get_logger().info(
             f"{self.robot.label}: joints {self.joint_names}, {v['mode']}, dt_control = {v['dt_control']:g} s, "
             f"{self.config.n_sub} RK4 steps of {v['dt_plant']:g} s" + (", paused" if self.paused else ""))
@@ -162,6 +148,7 @@ class SimRobot(Node):
             self._base = self.config.disturbance(v)
             self._sync_disturbance()
             self.stepper.effort_limit = self.config.effort_limit(v)
+            self.loop_stats.window = v["diagnostics_window"]
 
     def _sync_disturbance(self) -> None:
         """The stepper integrates the parameter's disturbance itself while no run-time effort is
@@ -174,6 +161,46 @@ class SimRobot(Node):
             total = total + term(t)
         return total
 
+    # -- commands -----------------------------------------------------------------------------
+    def _sync_command_source(self) -> None:
+        """The stamped commands while a stamped publisher exists, else the plain topic (created only
+        then: our controller publishes the plain one only while it has a reader)."""
+        stamped = self._stamped_sub.publisher_count() > 0
+        if stamped and self._plain_sub is not None:
+            self.hot.unsubscribe(self._plain_sub)
+            self._plain_sub = None
+            self.get_logger().info(f"commands from {STAMPED_COMMAND_TOPIC} (matched by stamp)")
+        elif not stamped and self._plain_sub is None:
+            self._plain_sub = self.hot.subscribe(Float64MultiArray, COMMAND_TOPIC, COMMAND_QOS, self._on_plain)
+            if self._started:
+                self.get_logger().info(f"commands from {COMMAND_TOPIC} (no stamped publisher)")
+
+    def _drop(self, reason: str) -> None:
+        self._dropped += 1
+        self._drop_reason = reason
+        self.get_logger().warn(f"dropped a command ({reason}); {self._dropped} dropped so far, the last valid "
+                               "command stays in effect", throttle_duration_sec=1.0)
+
+    def _on_stamped(self, messages: list[bytes]) -> None:
+        self._on_commands([self.input.stamped(buf) for buf in messages])
+
+    def _on_plain(self, messages: list[bytes]) -> None:
+        self._on_commands([self.input.plain(buf) for buf in messages])
+
+    def _on_commands(self, commands: list[Command | str]) -> None:
+        for command in commands:
+            if isinstance(command, str):
+                self._drop(command)
+                continue
+            if self._diverged:
+                continue
+            self._counts["commands_received"] += 1
+            if not self.lockstep:
+                self._latest, self._latest_at = command, time.monotonic()
+            elif self.gate.accept(command):
+                self._pending = command.tau
+                self._advance()
+
     # -- stepping -----------------------------------------------------------------------------
     @property
     def finished(self) -> bool:
@@ -184,7 +211,7 @@ class SimRobot(Node):
         """One control period with ``tau``; False (and paused) if the plant diverged."""
         self._refresh()
         self._expire_efforts()
-        applied, _ = self.stepper.clamp(tau)
+        applied, self._clamped_last = self.stepper.clamp(tau)
         try:
             self.stepper.step(tau)
         except PlantDiverged as exc:
@@ -200,151 +227,35 @@ class SimRobot(Node):
             self.get_logger().info(f"duration reached at t = {self.stepper.t:g} s: stepping stopped")
         return True
 
-    def _publish_state(self) -> None:
-        state = self.stepper.state
-        q, dq, tau = state.q.tolist(), state.dq.tolist(), self._tau_applied.tolist()
-        if not all(map(math.isfinite, q + dq + tau)):
-            return  # never a non-finite JointState (the stepper keeps the last finite state)
-        sec, nanosec = divmod(round(state.t * 1e9), 1_000_000_000)  # = Time(nanoseconds=...).to_msg()
-        msg = self._state_msg
-        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-        msg.position, msg.velocity, msg.effort = q, dq, tau
-        self._state_pub.publish(msg)  # first: the controller waits for it
-        self._counts["states_published"] += 1
-        if self._clock_pub.get_subscription_count():
-            clock = self._clock_msg
-            clock.clock.sec, clock.clock.nanosec = sec, nanosec
-            self._clock_pub.publish(clock)
-        if self._dist_pub.get_subscription_count():
-            dist = self._dist_msg
-            dist.header.stamp.sec, dist.header.stamp.nanosec = sec, nanosec
-            dist.effort = np.asarray(self._disturbance(state.t), float).tolist()
-            self._dist_pub.publish(dist)
-        self._published_at = time.monotonic()
-
-    # lockstep
-    def _matched(self) -> bool:
-        return self._cmd_sub.get_publisher_count() > 0 and self._state_pub.get_subscription_count() > 0
-
-    def _watchdog(self) -> None:
-        if self.paused or self._diverged:
-            return
-        if not self._started:
-            if self._matched() and time.monotonic() >= self._restart_at:
-                self._started = self._waiting = True
-                self._publish_state()
-            return
-        self._advance()
-        timeout = self.params["command_timeout"]
-        if self._waiting and timeout > 0.0 and time.monotonic() - self._published_at > timeout:
-            self.get_logger().warn(
-                f"no command for the state at t = {self.stepper.t:g} s within {timeout:g} s: publishing it again",
-                throttle_duration_sec=5.0)
-            self._counts["states_resent"] += 1
-            self._publish_state()
-
     def _advance(self) -> None:
-        """Lockstep: step with the pending command and publish the next state."""
+        """Lockstep: the matched command steps the plant; the next state goes out at once (a command
+        that arrives while paused or after ``duration`` waits for the resume)."""
         if self._pending is None or self.paused or self.finished or self._diverged:
             return
+        start = time.monotonic()
         tau, self._pending = self._pending, None
         if self._step(tau):
-            self._waiting = True
+            self._resends = 0
             self._publish_state()
+            self.loop_stats.record(start, time.monotonic(), clamped=self._clamped_last)
 
-    # realtime
-    def _rebase(self) -> None:
-        self._wall_ref = time.monotonic()
-        self._t_ref = self.stepper.t
-        self._rtf = self.params["real_time_factor"]
-
-    def _held_command(self) -> np.ndarray:
-        tau, received = self._latest
-        timeout = self.params["command_timeout"]
-        return tau if timeout == 0.0 or time.monotonic() - received <= timeout else np.zeros(self.n)
-
-    def _tick(self) -> None:
-        if self.paused or self.finished or self._diverged:
-            return
-        if self.params["real_time_factor"] != self._rtf:
-            self._timer.timer_period_ns = round(self.stepper.dt / self.params["real_time_factor"] * 1e9)
-            self._rebase()
-        target = self._t_ref + (time.monotonic() - self._wall_ref) * self._rtf
-        dt = self.stepper.dt
-        for _ in range(MAX_CATCH_UP):
-            if self.stepper.t + 0.5 * dt > target or self.finished:
-                return
-            if not self._step(self._held_command()):
-                return
-            self._publish_state()
-        if self.stepper.t + 0.5 * dt <= target:
-            self.get_logger().warn(
-                f"cannot keep up with real_time_factor = {self._rtf:g}: skipping ahead", throttle_duration_sec=5.0)
-            self._rebase()
-
-    # -- callbacks ----------------------------------------------------------------------------
-    def _on_command(self, msg: Float64MultiArray) -> None:
-        tau = np.asarray(msg.data, dtype=float)
-        if tau.shape != (self.n,):
-            reason = f"wrong length: {tau.size} values, need {self.n} (order {self.joint_names})"
-        elif not np.isfinite(tau).all():
-            reason = f"non-finite values {tau.tolist()}"
-        else:
-            reason = ""
-        if reason:
-            self._dropped += 1
-            self._drop_reason = reason
-            self.get_logger().warn(
-                f"dropped a command ({reason}); {self._dropped} dropped so far, the last valid command stays "
-                "in effect", throttle_duration_sec=1.0)
-            return
-        if self._diverged:
-            return
-        self._counts["commands_received"] += 1
-        if not self.lockstep:
-            self._latest = (tau, time.monotonic())
-        elif self._waiting:
-            self._waiting = False
-            self._pending = tau
-            self._advance()
-        else:
-            self._counts["commands_unexpected"] += 1
-
-    def _on_apply_effort(self, msg: JointTrajectory) -> None:
-        if not msg.points:
-            self._runtime.clear()
-            self._sync_disturbance()
-            self.get_logger().info("run-time efforts cleared")
-            return
-        if len(msg.points) > MAX_EFFORT_POINTS or len(self._runtime) >= MAX_EFFORTS:
-            self.get_logger().warn(
-                f"rejected ~/apply_joint_effort: {len(msg.points)} points (at most {MAX_EFFORT_POINTS} per message) "
-                f"with {len(self._runtime)} run-time efforts active (at most {MAX_EFFORTS}; an empty message "
-                "clears them)", throttle_duration_sec=1.0)
-            return
-        unknown = [name for name in msg.joint_names if name not in self.joint_names]
-        ends = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
-        bad = unknown or len(set(msg.joint_names)) != len(msg.joint_names) or any(
-            len(p.effort) != len(msg.joint_names) or not np.all(np.isfinite(p.effort)) for p in msg.points)
-        if not bad and len(ends) > 1:
-            bad = not all(b > a for a, b in zip([0.0, *ends], ends))
-        if bad:
-            self.get_logger().warn(
-                f"rejected ~/apply_joint_effort: joint_names must be distinct names from {self.joint_names}, each "
-                "point one finite effort per name, time_from_start increasing", throttle_duration_sec=1.0)
-            return
-        stamp = Time.from_msg(msg.header.stamp).nanoseconds * 1e-9
-        start = stamp if stamp > 0.0 else self.stepper.t
-        if len(ends) == 1 and ends[0] == 0.0:
-            ends = [math.inf]
-        shift = 0.25 * self.stepper.dt / self.stepper.n_sub  # edges off the RK stage times: no round-off ties
-        columns = [self.joint_names.index(name) for name in msg.joint_names]
-        efforts = np.zeros((len(msg.points), self.n))
-        efforts[:, columns] = [list(p.effort) for p in msg.points]
-        self._runtime.append(PiecewiseConstant([start - shift] + [start + end - shift for end in ends], efforts))
-        self._sync_disturbance()
-        self.get_logger().info(f"run-time effort on {list(msg.joint_names)} from t = {start:g} s "
-                               f"until t = {start + ends[-1]:g} s")
+    def _publish_state(self) -> None:
+        state = self.stepper.state
+        q, dq, tau = state.q, state.dq, self._tau_applied
+        if not (np.isfinite(q).all() and np.isfinite(dq).all() and np.isfinite(tau).all()):
+            return  # never a non-finite JointState (the stepper keeps the last finite state)
+        ns = round(state.t * 1e9)  # = Time(nanoseconds=...).to_msg()
+        sec, nanosec = divmod(ns, 1_000_000_000)
+        self._state_out.send_raw(self._state_msg.build(sec, nanosec, effort=tau, position=q, velocity=dq))
+        self._counts["states_published"] += 1
+        self._published_ns = ns
+        if self.lockstep:
+            self.gate.published(ns)
+        if self._clock_out.subscribed:
+            self._clock_out.send_raw(self._clock_msg.build(sec, nanosec))
+        if self._dist_out.subscribed:
+            self._dist_out.send_raw(self._dist_msg.build(sec, nanosec, effort=self._disturbance(state.t)))
+        self._published_at = time.monotonic()
 
     def _expire_efforts(self) -> None:
         """Drop the run-time efforts that ended before the coming step."""
@@ -353,61 +264,193 @@ class SimRobot(Node):
             self._runtime = [term for term in self._runtime if term.t_end > t]
             self._sync_disturbance()
 
-    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self._refresh()
-        self.stepper.reset(*self.config.initial_state())
-        self._runtime.clear()
-        self._sync_disturbance()
-        self._tau_applied = np.zeros(self.n)
-        self._pending = None
-        self._finished_logged = False
-        if self._diverged:  # the pause came from the divergence; its command must not be held
-            self._diverged = None
-            self.paused = False
-            self._latest = (np.zeros(self.n), -math.inf)
-        if self.lockstep:  # restart after a quiet time: a command in flight must not count for t = 0
-            self._started = self._waiting = False
-            self._restart_at = time.monotonic() + RESET_QUIET
-        else:
-            self._rebase()
+    # -- the loop's periodic work -------------------------------------------------------------
+    def tick(self, now: float) -> float:
+        if now >= self._next_watch:
+            self._next_watch = now + WATCH_PERIOD
+            self._sync_command_source()
+            if self.lockstep:
+                self._watch_lockstep(now)
+        if not self.lockstep:
+            self._pace(now)
+        return min(self._next_watch, self._next_step, self.diagnostics.tick(now))
+
+    def _matched(self) -> bool:
+        commanders = self._stamped_sub.publisher_count() + (self._plain_sub.publisher_count() if self._plain_sub else 0)
+        return commanders > 0 and self._state_out.subscribed
+
+    def _watch_lockstep(self, now: float) -> None:
+        if self.paused or self._diverged or self.finished:
+            return
+        if not self._started:
+            if self._matched() and now >= self._restart_at:
+                self._started = True
+                self._publish_state()
+            return
+        timeout = self.params["command_timeout"]
+        if self.gate.waiting_for is not None and timeout > 0.0 and now - self._published_at > timeout:
+            self._resends += 1
+            self.get_logger().warn(
+                f"no command for the state at t = {self.stepper.t:g} s within {timeout:g} s: publishing it again",
+                throttle_duration_sec=5.0)
+            self._counts["states_resent"] += 1
             self._publish_state()
-        response.success = True
-        response.message = f"reset to t = 0, q = {self.stepper.state.q.tolist()}"
+            self.loop_stats.reset_period()
+
+    # realtime
+    def _rebase(self) -> None:
+        self._wall_ref = time.monotonic()
+        self._t_ref = self.stepper.t
+        self._rtf = self.params["real_time_factor"]
+        self._next_step = self._wall_ref + self.stepper.dt / self._rtf
+        self.loop_stats.reset_period()
+
+    def _held_command(self, now: float) -> np.ndarray:
+        timeout = self.params["command_timeout"]
+        if self._latest is None or (timeout > 0.0 and now - self._latest_at > timeout):
+            return np.zeros(self.n)
+        return self._latest.tau
+
+    def _pace(self, now: float) -> None:
+        if self.paused or self.finished or self._diverged:
+            self._next_step = now + WATCH_PERIOD
+            return
+        if self._latest is None and self.params["wait_for_first_command"]:
+            if now >= self._next_step:  # hold the initial state until a controller answers
+                self._publish_state()
+                self._rebase()
+            return
+        if self.params["real_time_factor"] != self._rtf:
+            self._rebase()
+        for _ in range(MAX_CATCH_UP):
+            if now < self._next_step or self.finished:
+                return
+            # a stamped command that answers an older state than the last one published: the
+            # controller is late (plain commands carry no stamp: not measurable)
+            latest = self._latest
+            held = self._held_command(now)
+            overrun = (latest is not None and held is latest.tau and latest.stamp_ns is not None
+                       and latest.stamp_ns < self._published_ns)
+            self._counts["overruns"] += overrun
+            if not self._step(held):
+                return
+            self._publish_state()
+            self.loop_stats.record(now, time.monotonic(), overrun=overrun, clamped=self._clamped_last)
+            self._next_step = self._wall_ref + (self.stepper.t - self._t_ref) / self._rtf + self.stepper.dt / self._rtf
+            now = time.monotonic()
+        if now >= self._next_step:
+            self.get_logger().warn(
+                f"cannot keep up with real_time_factor = {self._rtf:g}: skipping ahead", throttle_duration_sec=5.0)
+            self._rebase()
+
+    # -- services, run-time efforts -----------------------------------------------------------
+    def _on_apply_effort(self, msg: JointTrajectory) -> None:
+        with self.lock:
+            if not msg.points:
+                self._runtime.clear()
+                self._sync_disturbance()
+                self.get_logger().info("run-time efforts cleared")
+                return
+            if len(self._runtime) >= MAX_EFFORTS:
+                self.get_logger().warn(f"rejected ~/apply_joint_effort: {MAX_EFFORTS} run-time efforts are active "
+                                       "(an empty message clears them)", throttle_duration_sec=1.0)
+                return
+            term = effort_term(msg, self.joint_names, self.stepper.t, 0.25 * self.stepper.dt / self.stepper.n_sub)
+            if isinstance(term, str):
+                self.get_logger().warn(f"rejected ~/apply_joint_effort: {term}", throttle_duration_sec=1.0)
+                return
+            self._runtime.append(term)
+            self._sync_disturbance()
+        self.get_logger().info(f"run-time effort on {list(msg.joint_names)} from t = {term.edges[0]:g} s "
+                               f"until t = {term.t_end:g} s")
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        with self.lock:
+            self._refresh()
+            self.stepper.reset(*self.config.initial_state())
+            self._runtime.clear()
+            self._sync_disturbance()
+            self._tau_applied = np.zeros(self.n)
+            self._finished_logged = False
+            self.gate.clear()
+            self._pending = None
+            if self._diverged:  # the pause came from the divergence; its command must not be held
+                self._diverged = None
+                self.paused = False
+                self._latest = None
+            if self.lockstep:  # restart after a quiet time: a command in flight must not count for t = 0
+                self._started = False
+                self._restart_at = time.monotonic() + RESET_QUIET
+            else:
+                self._rebase()
+                self._publish_state()
+            response.success = True
+            response.message = f"reset to t = 0, q = {self.stepper.state.q.tolist()}"
         return response
 
-    def _diagnostics(self) -> Status:
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        with self.lock:
+            self.paused = bool(request.data)
+            if not self.paused:
+                if self.lockstep:
+                    self._advance()
+                else:
+                    self._rebase()
+            response.success = True
+            response.message = f"{'paused' if self.paused else 'running'} at t = {self.stepper.t:g} s"
+        return response
+
+    def _diagnostics(self, now: float) -> Status:
+        loop = self.loop_stats.summary(now)
+        v = self.params.values
         new_drops = self._dropped - self._dropped_reported
         self._dropped_reported = self._dropped
-        _, received = self._latest
-        timeout = self.params["command_timeout"]
+        stamped = self._stamped_sub.publisher_count()
+        plain = self.count_publishers(COMMAND_TOPIC)
+        waiting = now - self._published_at if self.lockstep and self.gate.waiting_for is not None else 0.0
+        timeout = v["command_timeout"]
+        unmatched = self.gate.counts["commands_unmatched"] + self.gate.counts["commands_unexpected"]
         if self._diverged:
             level, message = ERROR, f"{self._diverged}: stepping stopped (~/reset)"
+        elif timeout > 0.0 and waiting > 2.0 * timeout and not self.paused:
+            level, message = ERROR, (f"lockstep stalled: no command for the state at t = {self.stepper.t:g} s for "
+                                     f"{waiting:.1f} s ({self._resends} re-sends)")
+        elif (not self.lockstep and not self.paused and not self.finished and self._latest is not None
+              and timeout > 0.0 and now - self._latest_at > timeout):
+            level, message = WARN, "command timeout: zero effort applied"
+        elif loop.overrun_share > v["overrun_error"]:
+            level, message = ERROR, f"late: {loop.overruns} of {loop.cycles} steps on a stale command in the window"
         elif new_drops:
             level, message = WARN, f"{new_drops} bad command(s) dropped in the last second: {self._drop_reason}"
-        elif (not self.lockstep and not self.paused and not self.finished and timeout > 0.0
-              and time.monotonic() - received > timeout):
-            level, message = WARN, "command timeout: zero effort applied"
+        elif stamped > 1 or plain > 1:
+            level, message = WARN, (f"{stamped} publishers on {STAMPED_COMMAND_TOPIC}, {plain} on {COMMAND_TOPIC}: "
+                                    "more than one controller?")
+        elif unmatched > self._unmatched_reported:
+            level, message = WARN, f"{unmatched - self._unmatched_reported} command(s) that answer no waiting state"
+        elif loop.overrun_share > v["overrun_warn"]:
+            level, message = WARN, f"late: {loop.overruns} of {loop.cycles} steps on a stale command in the window"
+        elif loop.clamp_share > v["clamp_warn"]:
+            level, message = WARN, f"{loop.clamp_share:.0%} of the steps clamped at the effort limit"
+        elif not self.lockstep and self._latest is None and v["wait_for_first_command"]:
+            level, message = OK, "holding the initial state until the first command"
         else:
             level, message = OK, "paused" if self.paused else "running"
+        self._unmatched_reported = unmatched
+        source = STAMPED_COMMAND_TOPIC if self._plain_sub is None else COMMAND_TOPIC
         return Status(level, message, {
             "t": fmt_stamp(self.stepper.t),
             "mode": "lockstep" if self.lockstep else "realtime",
+            "command source": source + (" (matched by stamp)" if self._plain_sub is None else " (unstamped)"),
+            "stamped command publishers": stamped,
+            "plain command publishers": plain,
+            **loop.values(),
             "commands_dropped": self._dropped,
             **self._counts,
+            **self.gate.counts,
+            "run-time efforts": len(self._runtime),
             "last_drop_reason": self._drop_reason,
             "diverged": self._diverged or "",
         })
-
-    def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        self.paused = bool(request.data)
-        if not self.paused:
-            if self.lockstep:
-                self._advance()
-            else:
-                self._rebase()
-        response.success = True
-        response.message = f"{'paused' if self.paused else 'running'} at t = {self.stepper.t:g} s"
-        return response
 
 
 def main(args: list[str] | None = None) -> None:

@@ -147,7 +147,7 @@ def test_cli_round_trips(probe: Probe, tmp_path: Path) -> None:
             ["param", "set", CONTROLLER, "beta2", "1.3", *wait],
             ["param", "set", SIM, "dt_plant", "0.001", *wait],
             ["topic", "echo", "/joint_states", "--once", *wait],
-            ["topic", "echo", "/ptsmc_controller/command", "--once", "--field", "name", *wait],
+            ["topic", "echo", "/effort_controller/commands_stamped", "--once", "--field", "name", *wait],
             ["node", "list", "--spin-time", "5"],
             ["param", "get", SIM, "mode", *wait],
         )

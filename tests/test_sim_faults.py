@@ -97,7 +97,9 @@ def test_diverging_plant_stops_with_error(fprobe: Probe, tmp_path: Path) -> None
         assert fprobe.result(reset.call_async(Trigger.Request())).success
         assert fprobe.spin_until(lambda: len(fprobe.states) > n + 50, DISCOVERY), logs(procs)
         assert seconds(fprobe.states[-1]) < 1.0 and np.all(efforts(fprobe.states[-20:]) == 0.0)
-        assert fprobe.spin_until(lambda: fprobe.diagnostics[-1].level == DiagnosticStatus.WARN, 3.0)  # timeout
+        # after the reset the plant holds its initial state until a command arrives (wait_for_first_command)
+        assert fprobe.spin_until(lambda: fprobe.diagnostics[-1].message.startswith("holding the initial state"), 3.0)
+        assert {seconds(m) for m in fprobe.states[-20:]} == {0.0}
         assert interrupt(procs) == {"sim_robot_node": 0}, logs(procs)
     log = logs(procs)
     assert log.count("plant diverged at t =") == 1, log

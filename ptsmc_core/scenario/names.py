@@ -6,3 +6,11 @@ CONTROLLER_NODE = "ptsmc_controller"
 SIM_NODE = "sim_robot"
 #: The built-in scenarios' params files (``params/<scenario>.yaml`` in the repository).
 PARAMS_DIR = Path(__file__).resolve().parents[2] / "params"
+#: The loop's topics: the joint states (sim -> controller), the effort command as ros2_control's
+#: forward command controllers take it (Float64MultiArray, order = joints), and the same command as a
+#: JointState stamped with the state it answers (what lets a lockstep simulator match the two).
+STATE_TOPIC = "/joint_states"
+COMMAND_TOPIC = "/effort_controller/commands"
+STAMPED_COMMAND_TOPIC = "/effort_controller/commands_stamped"
+#: ``header.frame_id`` of a stamped command that answers no state (the controller's stale output).
+STALE_FRAME = "stale"

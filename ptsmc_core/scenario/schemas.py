@@ -23,6 +23,35 @@ STALE_OUTPUTS = ("zero", "hold", "gravity")
 TIME_JUMP_POLICIES = ("reset", "keep")
 MODES = ("lockstep", "realtime")
 
+def runtime_fields() -> list[Field]:
+    """How a node process runs and reports its loop (both nodes)."""
+    share = Interval(0.0, 1.0)
+    return [
+        Field("thread_priority", "integer", 0,
+              "SCHED_FIFO priority of the node's threads, e.g. 50 for realtime operation; 0 = normal "
+              "scheduling (in lockstep FIFO doubles the CPU per cycle)", Interval(0, 99), read_only=True,
+              group="runtime"),
+        Field("cpu_affinity", "integer_array", (), "CPUs the node's threads run on; empty = all",
+              Interval(0, 4095), read_only=True, group="runtime"),
+        Field("diagnostics_window", "double", 1.0, "window of the loop statistics on /diagnostics",
+              Interval(0.1, 60.0), unit="s", group="runtime"),
+        Field("overrun_warn", "double", 0.01,
+              "share of overrun cycles in the window (controller: skipped states; sim in realtime: steps on "
+              "a stale command) above which /diagnostics is WARN", share, group="runtime"),
+        Field("overrun_error", "double", 0.1, "share of overrun cycles in the window above which /diagnostics "
+              "is ERROR", share, group="runtime"),
+        Field("clamp_warn", "double", 0.01,
+              "share of commands clamped at the effort limit in the window above which /diagnostics is WARN "
+              "(while saturated the predefined-time bound does not hold)", share, group="runtime"),
+    ]
+
+
+_RUNTIME_RULES = [
+    Rule("overrun_error - overrun_warn", ("overrun_warn", "overrun_error"),
+         lambda v: v["overrun_error"] - v["overrun_warn"], Interval(0.0, None),
+         message="must be >= 0 (the ERROR share at least the WARN share)"),
+]
+
 CONTROLLER_NODE_SCHEMA = (
     Schema.of(robot_fields("two_link_nominal", "nominal")) + ROBOT_CONTROL_SCHEMA
     + Schema.of([
@@ -44,7 +73,12 @@ CONTROLLER_NODE_SCHEMA = (
               "policy on a time jump: reset (integrators and adaptive estimates back to their initial "
               "values) or keep (estimates kept; a step backwards still restarts the reference)",
               choices=TIME_JUMP_POLICIES, group="timing"),
-    ])
+        Field("max_time_jumps", "integer", 3,
+              "more time jumps than this within a second mean two sources on /joint_states: the "
+              "stale_output is sent and /diagnostics is ERROR until a second passes without one",
+              Interval(1, 1000), group="timing"),
+        *runtime_fields(),
+    ], _RUNTIME_RULES)
 )
 
 
@@ -87,6 +121,10 @@ SIM_SCHEMA = Schema.of(
               "clamp on the applied torque per joint (one value = all joints); empty = the model's limits",
               Interval(0.0, None, lo_open=True), unit="N m or N",
               group="actuation", inf_means="no limit"),
+        Field("wait_for_first_command", "bool", True,
+              "realtime: hold the initial state (and keep publishing it) until the first valid command "
+              "arrives, instead of integrating with zero torque", group="timing"),
+        *runtime_fields(),
         Field("disturbance", "string_array", (),
               "external torque terms, summed: none, example3, example5, example6, or "
               "'kind: {options}' with kind in sine, step, ramp, noise (+ t_start, duration); empty = none",
@@ -95,6 +133,7 @@ SIM_SCHEMA = Schema.of(
     [
         Rule("dt_control/dt_plant", ("dt_control", "dt_plant"), _steps_per_period, predicate=_whole,
              message="must be a whole number >= 1 (the control period is a number of plant steps)"),
+        *_RUNTIME_RULES,
     ],
 )
 

@@ -31,18 +31,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import rclpy
-from rclpy.executors import Executor
 from rclpy.node import HIDDEN_NODE_PREFIX, Node
 from rclpy.signals import SignalHandlerOptions
-from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool
 
 from ptsmc_core import metrics as M
 from ptsmc_core.scenario import CONTROLLER_NODE, PARAMS_DIR, SIM_NODE, Scenario
+from ptsmc_core.scenario.names import COMMAND_TOPIC, STAMPED_COMMAND_TOPIC, STATE_TOPIC
 from ptsmc_ros.controller.node import MONITORS
-from ptsmc_ros.demo.bag import RECORD_QOS, Recorder, Trace, trace_from_bag
+from ptsmc_ros.demo.bag import Recorder, Trace, trace_from_bag
 from ptsmc_ros.demo.supervise import STOP_TIMEOUT, fastdds_env, interrupt_all, node_command, read_published, stop
-from ptsmc_ros.runtime.process import PUBLISH_COUNTS_ENV, discovery_settings, make_executor
+from ptsmc_ros.runtime.process import PUBLISH_COUNTS_ENV, discovery_settings
 
 if TYPE_CHECKING:
     from ptsmc_core.sim.run import RobotRun
@@ -63,8 +62,8 @@ class Interrupted(Exception):
     """SIGINT/SIGTERM during the run: stop the nodes, drain the recorder, close the bag."""
 
 
-def _spin_until(executor: Executor, done: Callable[[], bool], timeout: float, what: str,
-                alive: Callable[[], None], stop_event: threading.Event | None = None) -> None:
+def _wait_until(done: Callable[[], bool], timeout: float, what: str, alive: Callable[[], None],
+                stop_event: threading.Event | None = None) -> None:
     deadline = time.monotonic() + timeout
     while not done():
         if stop_event is not None and stop_event.is_set():
@@ -72,7 +71,7 @@ def _spin_until(executor: Executor, done: Callable[[], bool], timeout: float, wh
         alive()
         if time.monotonic() > deadline:
             raise DemoError(f"timed out after {timeout:g} s waiting for {what}")
-        executor.spin_once(timeout_sec=0.02)
+        time.sleep(0.02)
 
 
 @dataclass
@@ -96,7 +95,7 @@ class DemoResult:
 
 def loop_topics() -> tuple[str, ...]:
     """The topics the nodes publish only while the loop runs (from the first simulator state on)."""
-    return ("/clock", "/joint_states", f"/{SIM_NODE}/disturbance", "/effort_controller/commands",
+    return ("/clock", STATE_TOPIC, f"/{SIM_NODE}/disturbance", COMMAND_TOPIC, STAMPED_COMMAND_TOPIC,
             *(f"/{CONTROLLER_NODE}/{name}" for name in MONITORS))
 
 
@@ -131,7 +130,6 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
     processes: dict[str, subprocess.Popen] = {}
     logs = {name: open(out / f"{name}.log", "w") for name in (CONTROLLER_NODE, SIM_NODE)}
     node: Node | None = None
-    executor: Executor | None = None
     recorder: Recorder | None = None
     interrupted = False
     wall = 0.0
@@ -139,12 +137,7 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
     try:
         node = rclpy.create_node(f"{HIDDEN_NODE_PREFIX}ptsmc_demo_{os.getpid()}", context=context,
                                  enable_rosout=False, start_parameter_services=False)
-        executor = make_executor(context)  # the EventsExecutor: the recorder keeps up with the loop
-        executor.add_node(node)
-        recorder = Recorder(node, bag)
-        sim_time = [0.0]
-        node.create_subscription(Clock, "/clock", lambda m: sim_time.__setitem__(
-            0, m.clock.sec + m.clock.nanosec * 1e-9), RECORD_QOS)
+        recorder = Recorder(node, bag)  # its thread also spins the node (the pause client's answer)
         for name, executable, overrides in (
                 (CONTROLLER_NODE, "ptsmc_controller", ()),
                 (SIM_NODE, "sim_robot_node", (f"duration:={duration!r}", "start_paused:=true"))):
@@ -163,7 +156,7 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
             return recorder.ready(expected)
 
         def spin_until(done: Callable[[], bool], timeout: float, what: str) -> None:
-            _spin_until(executor, done, timeout, what, alive, stop_event)
+            _wait_until(done, timeout, what, alive, stop_event)
 
         wall0 = None
         try:
@@ -180,7 +173,7 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
             spin_until(future.done, START_TIMEOUT, "the simulator to start")
             log(f"running {duration:g} s of sim time (Ctrl-C stops early and keeps the bag) ...")
             step = Scenario.from_params_file(params_file).sim.dt_control
-            spin_until(lambda: sim_time[0] >= duration - 0.5 * step, 60.0 + 100.0 * duration,
+            spin_until(lambda: recorder.sim_time >= duration - 0.5 * step, 60.0 + 100.0 * duration,
                        f"sim time {duration:g} s")
             wall = time.monotonic() - wall0
             # let the last command and monitors arrive, then stop the nodes
@@ -189,16 +182,16 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
         except Interrupted:
             interrupted = True
             wall = time.monotonic() - wall0 if wall0 is not None else 0.0
-            log(f"interrupted at sim t = {sim_time[0]:g} s: stopping the nodes, then closing the bag")
+            log(f"interrupted at sim t = {recorder.sim_time:g} s: stopping the nodes, then closing the bag")
         # 1. the nodes stop publishing and report their counts (their participants stay up)
         interrupt_all(processes)
         reported = time.monotonic() + STOP_TIMEOUT
         while (any(proc.poll() is None and not count_files[name].exists() for name, proc in processes.items())
                and time.monotonic() < reported):
-            executor.spin_once(timeout_sec=0.01)
+            time.sleep(0.01)
         # 2. the recorder takes everything they published; 3. the nodes leave; 4. the bag is closed
         published = read_published(count_files)
-        recorder.drain(executor, published, expected, DRAIN_TIMEOUT_INTERRUPTED if interrupted else DRAIN_TIMEOUT)
+        recorder.drain(published, expected, DRAIN_TIMEOUT_INTERRUPTED if interrupted else DRAIN_TIMEOUT)
         codes = stop(processes)
         recorder.close()
     finally:
@@ -207,8 +200,6 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
             recorder.close()
         for f in logs.values():
             f.close()
-        if executor is not None:
-            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
@@ -216,7 +207,7 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
     counts = dict(recorder.counts)
     lost = {t: published[t] - counts.get(t, 0) for t in expected if t in published}
     if interrupted:
-        return DemoResult(out, bag, None, None, sim_time[0], wall, codes, counts, published, lost, True)
+        return DemoResult(out, bag, None, None, recorder.sim_time, wall, codes, counts, published, lost, True)
     trace = trace_from_bag(bag)
     plot = plot_trace(trace, out / "tracking.png", scenario, Scenario.from_params_file(params_file))
     return DemoResult(out, bag, plot, trace, duration, wall, codes, counts, published, lost)

@@ -5,23 +5,17 @@ with nanosecond resolution and no float noise (``fmt_stamp``), counters as integ
 """
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 
+from ptsmc_ros.runtime.outputs import Output
+
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
-
-
-def no_events() -> PublisherEventCallbacks:
-    """No QoS-event handlers (rclpy's default: an "incompatible QoS" and an "incompatible type"
-    warning, two waitables that the executor re-adds to its wait set at every wake-up). For
-    output-only topics: a subscriber asking for incompatible QoS still gets its own warning."""
-    return PublisherEventCallbacks(use_default_callbacks=False)
 
 
 def fmt(value: Any, digits: int = 6) -> str:
@@ -51,23 +45,31 @@ class Status:
 
 
 class DiagnosticsPublisher:
-    """Publishes ``report()`` on ``/diagnostics`` as status ``"<node>: <what>"`` every ``period``
-    seconds of wall time."""
+    """Publishes ``report(now)`` on ``/diagnostics`` as status ``"<node>: <what>"`` every ``period``
+    seconds of wall time, from the node's loop (:meth:`tick`)."""
 
-    def __init__(self, node: Node, what: str, hardware_id: str, report: Callable[[], Status],
+    def __init__(self, node: Node, what: str, hardware_id: str, report: Callable[[float], Status],
                  period: float = 1.0) -> None:
         self._node = node
         self._name = f"{node.get_name()}: {what}"
         self._hardware_id = hardware_id
         self._report = report
-        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=no_events())
-        node.create_timer(period, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._period = period
+        self._next = time.monotonic() + period
+        self.output = Output(node, DiagnosticArray, "/diagnostics", 10, events=False)
 
-    def publish(self) -> None:
-        status = self._report()
+    def tick(self, now: float) -> float:
+        """Publish when due; the next deadline."""
+        if now >= self._next:
+            self._next = max(self._next + self._period, now)
+            self.publish(now)
+        return self._next
+
+    def publish(self, now: float | None = None) -> None:
+        status = self._report(time.monotonic() if now is None else now)
         msg = DiagnosticStatus(name=self._name, hardware_id=self._hardware_id, level=status.level,
                                message=status.message,
                                values=[KeyValue(key=k, value=fmt(v)) for k, v in status.values.items()])
         array = DiagnosticArray(status=[msg])
         array.header.stamp = self._node.get_clock().now().to_msg()
-        self._pub.publish(array)
+        self.output.send(array)

@@ -53,6 +53,7 @@ ROS_TYPES = {
     "bool": Parameter.Type.BOOL,
     "string": Parameter.Type.STRING,
     "double_array": Parameter.Type.DOUBLE_ARRAY,
+    "integer_array": Parameter.Type.INTEGER_ARRAY,
     "string_array": Parameter.Type.STRING_ARRAY,
 }
 

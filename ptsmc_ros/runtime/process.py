@@ -26,11 +26,10 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.logging import LoggingSeverity, get_logger_level, set_logger_level
 from rclpy.node import Node
-from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
 from ptsmc_core.scenario import ConfigError, params_yaml
-from ptsmc_ros.runtime import isolation
+from ptsmc_ros.runtime import isolation, sched
 
 #: A start-up error is one line of at most this many characters (longer reasons are cut with "...").
 ERROR_LINE_MAX = 400
@@ -163,32 +162,16 @@ PUBLISH_COUNTS_ENV = "PTSMC_PUBLISH_COUNTS"
 LINGER_MAX = 5.0
 
 
-def count_publishes() -> dict[Publisher, int]:
-    """From now on, count the messages published by every rclpy ``Publisher`` of this process.
-
-    Patched on the class, so that a bound ``publish`` kept by a node (or a publisher created
-    later) counts too; one dict update per message.
-    """
-    counts: dict[Publisher, int] = {}
-    publish = Publisher.publish
-
-    def counted(self: Publisher, msg: Any) -> None:
-        publish(self, msg)
-        counts[self] = counts.get(self, 0) + 1
-    Publisher.publish = counted  # type: ignore[method-assign]
-    return counts
-
-
 def discovery_settings() -> str:
     """Where this process's DDS traffic can go, as logged at start."""
     where = isolation.status or f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}"
     return f"{where}, ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}"
 
 
-def _report_publishes(node: Node, counts: Mapping[Publisher, int]) -> None:
+def _report_publishes(node: Node) -> None:
     by_topic: dict[str, int] = {}
-    for pub in node.publishers:
-        by_topic[pub.topic_name] = by_topic.get(pub.topic_name, 0) + counts.get(pub, 0)
+    for out in getattr(node, "outputs", ()):
+        by_topic[out.topic] = by_topic.get(out.topic, 0) + out.count
     node.get_logger().info("published: " + ", ".join(f"{t}={n}" for t, n in sorted(by_topic.items())))
     path = os.environ.get(PUBLISH_COUNTS_ENV)
     if path:
@@ -219,7 +202,9 @@ def make_executor(context: rclpy.Context | None = None):
 def run_node(node_name: str, make_node: Callable[[], Node], args: list[str] | None = None,
              fast_exit: bool = True) -> None:
     """Entry-point body: check the params files, init, build the node (one line on stderr and
-    status 2 on a bad configuration), spin until SIGINT/SIGTERM, shut down in order (status 0).
+    status 2 on a bad configuration), apply its scheduling (``thread_priority``, ``cpu_affinity``),
+    run its loop (``node.hot``, a :class:`~ptsmc_ros.runtime.hotloop.HotLoop`) until SIGINT/SIGTERM,
+    shut down in order (status 0).
 
     rclpy's own signal handler shuts the context down from inside the handler, which under load
     can race with a message being taken (segfaults or pybind11 errors at exit); here both signals
@@ -252,7 +237,6 @@ def run_node(node_name: str, make_node: Callable[[], Node], args: list[str] | No
         _init(args)
     except rclpy_implementation.RCLError as exc:  # e.g. a malformed -p override
         exit_on_config_error(node_name, _rcl_reason(exc))
-    counts = count_publishes()
     try:
         node = make_node()
     except ConfigError as exc:
@@ -266,6 +250,11 @@ def run_node(node_name: str, make_node: Callable[[], Node], args: list[str] | No
     node.get_logger().info(f"discovery: {discovery_settings()}")
     if no_section:
         node.get_logger().warn(no_section)
+    values = node.params.values
+    realtime = values.get("mode", "realtime") == "realtime"  # the controller paces nothing itself
+    for problem in sched.apply(values["thread_priority"], values["cpu_affinity"], fine_timers=realtime):
+        node.get_logger().warn(problem)
+    node.get_logger().info(f"scheduling: {sched.describe()}")
     supervised = bool(os.environ.get(PUBLISH_COUNTS_ENV))
     parent = os.getppid()
     if supervised:
@@ -273,23 +262,19 @@ def run_node(node_name: str, make_node: Callable[[], Node], args: list[str] | No
             if os.getppid() != parent:
                 stop.set()
         node.create_timer(1.0, orphaned, clock=Clock(clock_type=ClockType.STEADY_TIME))
-    executor = make_executor()
-    executor.add_node(node)
     try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+        node.hot.run(node, stop)
     except ExternalShutdownException:
         pass
     finally:
-        executor.shutdown()
         stop.clear()  # before the report: a second signal from now on ends the linger
-        _report_publishes(node, counts)
+        _report_publishes(node)
         if supervised and parent == os.getppid():
             stop.wait(LINGER_MAX)
         context = node.context
         node.destroy_node()
         rclpy.try_shutdown()
-        del node, executor
+        del node
         context.destroy()
     if fast_exit:
         sys.stdout.flush()

@@ -1,0 +1,147 @@
+"""The control loop of a node process: its hot topics in the main thread, everything else beside.
+
+Measured per cycle on this project's two nodes: rclpy's executors spend 100-300 us waking up,
+rebuilding their wait set and converting messages; the loop itself needs ~40 us of middleware
+(take + publish + Fast DDS's own threads). So a node's hot subscriptions (the joint states of the
+controller, the commands of the simulator) are raw rcl subscriptions that no executor sees,
+waited on here with one reused wait set and taken as serialized bytes; the node's other entities
+(parameter services, services, the reference trajectory) are spun by a SingleThreadedExecutor in
+a background thread. Periodic work (diagnostics, watchdogs, realtime pacing) runs here too, from
+the node's :meth:`~HotNode.tick` deadline, not from rclpy timers.
+
+The raw subscription and the wait set are rclpy's C-level objects
+(``rclpy.impl.implementation_singleton.rclpy_implementation``: ``Subscription``, ``WaitSet``),
+as rclpy's own executors use them (rclpy 7.1.6, the version this project pins).
+
+Callbacks of the background thread and the loop share the node: a node guards what both touch
+with its ``lock`` (the loop holds it while it handles messages and ticks).
+"""
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.type_support import check_is_valid_msg_type
+
+#: Longest wait without a message or a deadline: the stop flag is checked this often.
+IDLE_WAIT = 0.1
+#: Messages taken per subscription and wake-up at most (a burst cannot starve the deadlines).
+MAX_TAKE = 64
+
+
+class HotNode(Protocol):
+    """What :class:`HotLoop` asks of a node."""
+
+    lock: threading.Lock
+
+    def tick(self, now: float) -> float | None:
+        """Periodic work at ``now`` (``time.monotonic()``); the next deadline, or None."""
+
+
+@dataclass
+class HotSubscription:
+    """A raw subscription taken by the loop; ``handler(messages)`` gets the bytes taken at one
+    wake-up, oldest first."""
+
+    topic: str
+    handle: Any
+    msg_type: type
+    handler: Callable[[list[bytes]], None]
+
+    def publisher_count(self) -> int:
+        return self.handle.get_publisher_count()
+
+
+class HotLoop:
+    """Hot subscriptions of ``node`` in the calling thread; its executor in a background thread."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self._subs: list[HotSubscription] = []
+        self._wait_set = None
+        self._subs_lock = threading.Lock()  # subscribe/unsubscribe may come from another thread
+
+    def subscribe(self, msg_type: type, topic: str, qos: QoSProfile,
+                  handler: Callable[[list[bytes]], None]) -> HotSubscription:
+        """A raw subscription on ``topic`` (the node's name resolution applies, e.g. ``~/x``)."""
+        check_is_valid_msg_type(msg_type)  # imports its type support, as Node.create_subscription does
+        with self.node.handle:
+            handle = _rclpy.Subscription(self.node.handle, msg_type, topic, qos.get_c_qos_profile())
+        sub = HotSubscription(handle.get_topic_name(), handle, msg_type, handler)
+        with self._subs_lock:
+            self._subs = [*self._subs, sub]
+            self._wait_set = None
+        return sub
+
+    def unsubscribe(self, sub: HotSubscription) -> None:
+        with self._subs_lock:
+            self._subs = [s for s in self._subs if s is not sub]
+            self._wait_set = None
+        sub.handle.destroy_when_not_in_use()
+
+    def _waiter(self) -> tuple[list[HotSubscription], Any]:
+        with self._subs_lock:
+            if self._wait_set is None and self._subs:
+                self._wait_set = _rclpy.WaitSet(len(self._subs), 0, 0, 0, 0, 0, self.node.context.handle)
+            return self._subs, self._wait_set
+
+    def run(self, node: HotNode, stop: threading.Event) -> None:
+        """Until ``stop`` is set or the context shuts down: wait for messages or the next deadline,
+        hand the messages to their handlers, call ``node.tick``. The executor of the node's other
+        entities runs in a background thread meanwhile (joined before returning)."""
+        executor = SingleThreadedExecutor(context=self.node.context)
+        executor.add_node(self.node)
+        done = threading.Event()
+        wake = self.node.create_guard_condition(lambda: None)  # ends the background wait at once
+        background = threading.Thread(target=_spin, args=(executor, done), name="executor", daemon=True)
+        background.start()
+        context = self.node.context
+        try:
+            deadline = None
+            while not stop.is_set() and context.ok():
+                timeout = IDLE_WAIT if deadline is None else min(max(deadline - time.monotonic(), 0.0), IDLE_WAIT)
+                subs, ws = self._waiter()
+                if subs:
+                    ws.clear_entities()
+                    for sub in subs:
+                        ws.add_subscription(sub.handle)
+                    ws.wait(int(timeout * 1e9))
+                else:
+                    stop.wait(timeout)
+                with node.lock:
+                    for sub in subs:
+                        taken = []
+                        while len(taken) < MAX_TAKE:
+                            got = sub.handle.take_message(sub.msg_type, True)
+                            if got is None:
+                                break
+                            taken.append(got[0])
+                        if taken:
+                            sub.handler(taken)
+                    deadline = node.tick(time.monotonic())
+        finally:
+            done.set()
+            wake.trigger()
+            background.join(timeout=5.0)
+            executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_guard_condition(wake)
+            for sub in list(self._subs):
+                self.unsubscribe(sub)
+
+
+def _spin(executor: SingleThreadedExecutor, done: threading.Event) -> None:
+    """The node's other entities, until ``done`` (woken by a guard condition when it is set)."""
+    while not done.is_set() and executor.context.ok():
+        try:
+            executor.spin_once(timeout_sec=1.0)
+        except Exception:  # noqa: BLE001 - the context going down under a wait ends the thread
+            if not executor.context.ok():
+                return
+            raise
