@@ -111,10 +111,21 @@ class SinusoidReference:
         self.amplitude, self.omega, self.phase, self.offset = (a.copy() for a in arrays)
 
     def __call__(self, t: float) -> RefSample:
-        arg = self.omega * t + self.phase
-        sn, cs = np.sin(arg), np.cos(arg)
-        a, w = self.amplitude, self.omega
-        return RefSample(self.offset + a * sn, a * w * cs, -a * w * w * sn)
+        out = np.empty((3, self.amplitude.size))
+        _sinusoid(float(t), self.amplitude, self.omega, self.phase, self.offset, out)
+        return RefSample(out[0], out[1], out[2])
+
+
+@njit
+def _sinusoid(t, amplitude, omega, phase, offset, out):
+    """q = offset + a sin(w t + phase), dq = a w cos(.), ddq = -a w w sin(.) (equal-length arrays)."""
+    for i in range(amplitude.shape[0]):
+        a, w = amplitude[i], omega[i]
+        arg = w * t + phase[i]
+        sn = math.sin(arg)
+        out[0, i] = offset[i] + a * sn
+        out[1, i] = a * w * math.cos(arg)
+        out[2, i] = -a * w * w * sn
 
 
 class HoldReference:

@@ -21,6 +21,8 @@ from ..jit import njit
 
 #: rows of ``out`` (both kernels), then Theorem 3's new estimates b0_hat, b1_hat, b2_hat
 E1, E2, K, U, S, S_A, ACC, B_HAT = 0, 1, 2, 3, 4, 5, 6, 7
+#: which kernel a controller runs (:class:`~ptsmc_core.robot_control.ptsmc.LawKernelState`)
+THEOREM2, THEOREM3 = 2, 3
 
 
 @njit

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 
+from ..sim.compiled_plant import CompiledTree, UnsupportedModel
 from .schema import per_joint
 
 if TYPE_CHECKING:
@@ -72,7 +73,9 @@ class RobotController(Protocol):
 class NominalModelController:
     """Shared plumbing for controllers built on a nominal model: the
     computed-torque output ``τ = M0(q) acc + C0(q, dq) dq + G0(q)`` (one RNEA
-    call), the optional effort clamp and ``last``.
+    call: compiled, :class:`~ptsmc_core.sim.compiled_plant.CompiledTree`, when the model's
+    joints allow, else ``pinocchio.rnea``; the fused offline loop calls the same kernel), the
+    optional effort clamp and ``last``.
 
     ``effort_limit``: one value per joint or one for all; ``None`` takes the
     nominal model's limits; ``inf`` entries are unlimited.
@@ -86,7 +89,13 @@ class NominalModelController:
     def __init__(self, nominal: RobotModel, effort_limit: ArrayLike | None = None) -> None:
         self.nominal = nominal
         self.n = nominal.nv
-        self._rnea = nominal.inverse_dynamics_fn()
+        try:
+            self._tree: CompiledTree | None = CompiledTree(nominal.model)
+        except UnsupportedModel:
+            self._tree = None
+            self._rnea = nominal.inverse_dynamics_fn()
+        else:
+            self._rnea = self._tree.inverse_dynamics
         self._last: ControllerOutput | None = None
         self.set_effort_limit(effort_limit)
 
@@ -108,6 +117,10 @@ class NominalModelController:
         self._effort_limit = per_joint("effort_limit", limit, self.n, positive=True)
         self._clamp = bool(np.isfinite(self._effort_limit).any())
         self._limit_list = self._effort_limit.tolist()
+
+    def _clamp_limit(self) -> np.ndarray:
+        """The effort limit as the compiled clamp takes it (empty: no clamp)."""
+        return self._effort_limit.copy() if self._clamp else np.zeros(0)
 
     def _torque(self, q: np.ndarray, dq: np.ndarray, acc: np.ndarray) -> np.ndarray:
         """RNEA on the nominal model; q, dq, acc: float arrays of shape (n,)."""

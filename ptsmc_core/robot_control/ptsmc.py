@@ -12,15 +12,16 @@ Gains are plain attributes replaced through ``set_params`` between updates
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..control_law import law_constants
 from ..params import PTSMCParams
 from ..robots import RobotModel
-from ._kernels import ACC, B_HAT, E1, E2, S_A, K, S, U, theorem2_joints, theorem3_joints
-from .base import ArrayLike, NominalModelController, RefSample
+from ..sim.compiled_plant import CompiledTree
+from ._kernels import ACC, B_HAT, E1, E2, S_A, THEOREM2, THEOREM3, K, S, U, theorem2_joints, theorem3_joints
+from .base import ArrayLike, ControllerOutput, NominalModelController, RefSample
 from .schema import DEFAULTS as _D
 from .schema import per_joint
 
@@ -35,6 +36,23 @@ def _stack(q: np.ndarray, dq: np.ndarray, ref: RefSample, n: int) -> np.ndarray:
     except ValueError:  # ragged: a reference entry is a scalar
         pass
     return np.array([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in (q, dq, ref.q, ref.dq, ref.ddq)])
+
+
+class LawKernelState(NamedTuple):
+    """A controller's update as data, for the fused offline loop (:mod:`ptsmc_core.sim.fused`):
+    the kernel (``law``: THEOREM2 or THEOREM3) and its arguments, copies of the controller's
+    state (the loop updates them in place; :meth:`load_kernel_state` takes them back)."""
+
+    law: int
+    gains: np.ndarray  #: Theorem 2's (3, n) b0, b1, b2
+    b_hat: np.ndarray  #: Theorem 3's (3, n) estimates, initial values, rates and kernel ``par``
+    b_init: np.ndarray
+    rate: np.ndarray
+    par: np.ndarray
+    cv: np.ndarray  #: ``LawConstants.vector``
+    t_prev: np.ndarray  #: [time of the previous update, 1 if there was one]
+    limit: np.ndarray  #: the controller's effort clamp (empty: none)
+    tree: CompiledTree  #: the nominal model's compiled RNEA
 
 
 class PTSMCController(NominalModelController):
@@ -81,6 +99,18 @@ class PTSMCController(NominalModelController):
 
     def reset(self) -> None:
         self._last = None
+
+    def kernel_state(self) -> LawKernelState | None:
+        """This update as the fused loop's kernel arguments (None: the nominal RNEA is not compiled)."""
+        if self._tree is None:
+            return None
+        zeros = np.zeros((3, self.n))
+        return LawKernelState(THEOREM2, self._gains.copy(), zeros, zeros, zeros.copy(), np.zeros(7),
+                              law_constants(self.params).vector, np.zeros(2), self._clamp_limit(), self._tree)
+
+    def load_kernel_state(self, state: LawKernelState, last: ControllerOutput) -> None:
+        """After a fused run: its last update's output."""
+        self._last = last
 
     def update(self, t: float, q: np.ndarray, dq: np.ndarray, ref: RefSample) -> np.ndarray:
         q = np.asarray(q, dtype=float)
@@ -204,6 +234,25 @@ class AdaptivePTSMCController(NominalModelController):
     @property
     def b2_hat(self) -> np.ndarray:
         return self._b_hat[2]
+
+    def kernel_state(self) -> LawKernelState | None:
+        """This update as the fused loop's kernel arguments (None: the nominal RNEA is not compiled)."""
+        if self._tree is None:
+            return None
+        t_prev = np.array([0.0, 0.0] if self._t_prev is None else [self._t_prev, 1.0])
+        return LawKernelState(THEOREM3, np.zeros((3, self.n)), self._b_hat.copy(), self._init.copy(),
+                              self._rate.copy(), self._par.copy(), law_constants(self.params).vector, t_prev,
+                              self._clamp_limit(), self._tree)
+
+    def load_kernel_state(self, state: LawKernelState, last: ControllerOutput) -> None:
+        """After a fused run: its final estimates, rates, update time and last output."""
+        b_hat = state.b_hat.copy()
+        b_hat.flags.writeable = False
+        self._b_hat = b_hat
+        self._rate = state.rate
+        self._par[0] = state.par[0]
+        self._t_prev = float(state.t_prev[0]) if state.t_prev[1] else None
+        self._last = last
 
     def _elapsed(self, t: float) -> float:
         """Time since the previous update (0 for the first one and for a step backwards)."""

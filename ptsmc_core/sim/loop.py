@@ -5,6 +5,11 @@ The controller runs once per control period ``dt_control`` on the sampled state
 stepper's clamp and is held over the period (see :mod:`ptsmc_core.sim.plant`).
 ``simulate_robot(..., on_diverge="stop")`` returns the run up to a divergence with
 ``run.metadata["diverged"]`` set instead of raising :class:`PlantDiverged`.
+
+Two loops run it, with bit-identical results: the fused loop (:mod:`.fused`: the whole closed
+loop in one compiled call, for the paper's controllers, references and sine disturbances on
+compiled models) and the Python-driven loop (anything else); ``run.metadata["loop"]`` says
+which one ran and ``metadata["loop_fallback"]`` why the fused one did not.
 """
 from __future__ import annotations
 
@@ -17,11 +22,14 @@ import numpy as np
 from ..jsonable import jsonable
 from ..robot_control.base import RefSample, RobotController
 from ..robots.model import RobotModel
+from .fused import fused_loop, fusion_plan
 from .plant import Disturbance, PlantDiverged, PlantStepper, _all_finite
-from .run import RobotRun, versions
+from .run import LoopLog, RobotRun, versions
 
 #: Signal names logged in their own RobotRun fields (NaN-filled when a controller lacks them).
 CORE_SIGNALS = ("s", "s_a", "k")
+LOOPS = ("auto", "fused", "python")
+CONTROLLER_TIMES = ("grid", "stamp")
 
 def _controller_info(controller: RobotController) -> dict[str, Any]:
     return {"name": controller.name, "label": controller.label, "class": type(controller).__name__,
@@ -46,6 +54,8 @@ def simulate_robot(
     metadata: dict[str, Any] | None = None,
     reset_controller: bool = True,
     engine: str = "auto",
+    loop: str = "auto",
+    controller_time: str = "grid",
 ) -> RobotRun:
     """Run the closed loop on [0, t_end] and return the log.
 
@@ -57,10 +67,18 @@ def simulate_robot(
     control sample is logged (always including the last). ``progress(fraction)`` is called
     about 100 times. ``on_diverge``: "raise" (PlantDiverged) or "stop" (truncate, flag in
     ``metadata["diverged"]``). ``engine``: the plant integrator (see :class:`PlantStepper`):
-    "auto" (compiled when the model allows), "compiled" or "pinocchio".
+    "auto" (compiled when the model allows), "compiled" or "pinocchio". ``loop``: "auto" (the
+    fused compiled loop when it supports the run, else the Python-driven one), "fused"
+    (ValueError naming what it does not support) or "python". ``controller_time``: "grid" (the
+    controller and the reference see t_k) or "stamp" (whole-nanosecond stamps
+    round(t_k 1e9) 1e-9, as a lockstep ROS run); the plant stays on the grid.
     """
     if on_diverge not in ("raise", "stop"):
         raise ValueError(f"on_diverge must be 'raise' or 'stop', got {on_diverge!r}")
+    if loop not in LOOPS:
+        raise ValueError(f"loop = {loop!r} must be one of {', '.join(LOOPS)}")
+    if controller_time not in CONTROLLER_TIMES:
+        raise ValueError(f"controller_time = {controller_time!r} must be one of {', '.join(CONTROLLER_TIMES)}")
     if not (dt_control > 0.0):
         raise ValueError(f"dt_control must be positive, got {dt_control!r}")
     dt_plant = dt_control if dt_plant is None else float(dt_plant)
@@ -82,6 +100,56 @@ def simulate_robot(
     if reset_controller:
         controller.reset()
 
+    plan, why = (None, "loop = 'python'") if loop == "python" else fusion_plan(stepper, controller, reference)
+    if plan is None and loop == "fused":
+        raise ValueError(f"the fused loop does not support this run: {why}")
+    stamp = controller_time == "stamp"
+    if plan is not None:
+        log = fused_loop(plan, stepper, controller, n_steps, log_every, stamp, progress, on_diverge)
+    else:
+        log = _python_loop(stepper, controller, reference, n_steps, log_every, stamp, progress, on_diverge)
+
+    meta: dict[str, Any] = {
+        "controller": _controller_info(controller),
+        "plant": {"name": plant.name, "label": plant.label, "joint_names": list(plant.joint_names)},
+        "nominal": {"name": controller.nominal.name, "label": controller.nominal.label},
+        "dt_control": float(dt_control),
+        "dt_plant": float(dt_plant),
+        "n_sub": n_sub,
+        "dt_log": float(dt_control * log_every),
+        "log_every": log_every,
+        "t_end": float(t_end),
+        "q0": np.asarray(q0, float).tolist(),
+        "dq0": (np.zeros(nv) if dq0 is None else np.asarray(dq0, float)).tolist(),
+        "effort_limit": None if stepper.effort_limit is None else stepper.effort_limit.tolist(),
+        "n_clamped_steps": int(log.n_clamped),
+        "n_saturated_steps": int(log.n_saturated),
+        "integrator": "classical RK4, zero-order hold on tau, disturbance at RK stage times",
+        "engine": stepper.engine,
+        "loop": "python" if plan is None else "fused",
+        "loop_fallback": why,
+        "controller_time": controller_time,
+        "disturbance": None if disturbance is None else getattr(disturbance, "label", repr(disturbance)),
+        "reference": getattr(reference, "label", repr(reference)),
+        "wall_time_s": log.wall,
+        "diverged": log.diverged,
+        "versions": versions(),
+    }
+    if metadata:
+        meta.update(metadata)
+    return RobotRun(
+        t=log.t, q=log.q, dq=log.dq, q_d=log.q_d, dq_d=log.dq_d, ddq_d=log.ddq_d, e=log.q - log.q_d,
+        de=log.dq - log.dq_d, tau=log.tau, tau_cmd=log.tau_cmd, s=log.core["s"], s_a=log.core["s_a"],
+        k=log.core["k"], disturbance=stepper.disturbance_values(log.t), clamped=log.clamped,
+        saturated=log.saturated, estimates=log.estimates, signals=log.others, metadata=meta,
+    )
+
+
+def _python_loop(stepper: PlantStepper, controller: RobotController, reference: Callable[[float], RefSample],
+                 n_steps: int, log_every: int, stamp: bool, progress: Callable[[float], None] | None,
+                 on_diverge: str) -> LoopLog:
+    """The closed loop stepped from Python: ``controller.update`` then ``stepper.advance``."""
+    nv = stepper.nv
     log_idx = list(range(0, n_steps + 1, log_every))
     if log_idx[-1] != n_steps:
         log_idx.append(n_steps)
@@ -100,8 +168,9 @@ def simulate_robot(
     while True:
         state = stepper.state
         t = state.t
-        ref = reference(t)
-        tau_cmd = np.asarray(controller.update(t, state.q, state.dq, ref), dtype=float)
+        tc = round(t * 1e9) * 1e-9 if stamp else t
+        ref = reference(tc)
+        tau_cmd = np.asarray(controller.update(tc, state.q, state.dq, ref), dtype=float)
         valid = tau_cmd.shape == (nv,) and _all_finite(tau_cmd)
         tau, clamped = stepper.clamp(tau_cmd) if valid else (tau_cmd, False)
         last = controller.last
@@ -133,44 +202,14 @@ def simulate_robot(
     T = np.array([r[0] for r in rows], dtype=float)
     Q, DQ, TAUC, TAU = (np.array([r[j] for r in rows], dtype=float).reshape(-1, nv) for j in (1, 2, 4, 5))
     QD, DQD, DDQD = (_rows_of([r[3][j] for r in rows], nv) for j in range(3))
-    CL = np.array([r[6] for r in rows], dtype=bool)
-    SAT = np.array([r[7] for r in rows], dtype=bool)
-    DIST = stepper.disturbance_values(T)
     signals = _stack_signals([r[8] for r in rows], nv)
     core = {name: signals.pop(name) for name in CORE_SIGNALS}
-    estimates = {name: arr for name, arr in signals.items() if name.endswith("_hat")}
-    others = {name: arr for name, arr in signals.items() if not name.endswith("_hat")}
-
-    meta: dict[str, Any] = {
-        "controller": _controller_info(controller),
-        "plant": {"name": plant.name, "label": plant.label, "joint_names": list(plant.joint_names)},
-        "nominal": {"name": controller.nominal.name, "label": controller.nominal.label},
-        "dt_control": float(dt_control),
-        "dt_plant": float(dt_plant),
-        "n_sub": n_sub,
-        "dt_log": float(dt_control * log_every),
-        "log_every": log_every,
-        "t_end": float(t_end),
-        "q0": np.asarray(q0, float).tolist(),
-        "dq0": (np.zeros(nv) if dq0 is None else np.asarray(dq0, float)).tolist(),
-        "effort_limit": None if stepper.effort_limit is None else stepper.effort_limit.tolist(),
-        "n_clamped_steps": int(stepper.n_clamped),
-        "n_saturated_steps": int(saturated_any),
-        "integrator": "classical RK4, zero-order hold on tau, disturbance at RK stage times",
-        "engine": stepper.engine,
-        "disturbance": None if disturbance is None else getattr(disturbance, "label", repr(disturbance)),
-        "reference": getattr(reference, "label", repr(reference)),
-        "wall_time_s": wall,
-        "diverged": diverged,
-        "versions": versions(),
-    }
-    if metadata:
-        meta.update(metadata)
-    return RobotRun(
-        t=T, q=Q, dq=DQ, q_d=QD, dq_d=DQD, ddq_d=DDQD, e=Q - QD, de=DQ - DQD,
-        tau=TAU, tau_cmd=TAUC, s=core["s"], s_a=core["s_a"], k=core["k"],
-        disturbance=DIST, clamped=CL, saturated=SAT,
-        estimates=estimates, signals=others, metadata=meta,
+    return LoopLog(
+        t=T, q=Q, dq=DQ, q_d=QD, dq_d=DQD, ddq_d=DDQD, tau_cmd=TAUC, tau=TAU,
+        clamped=np.array([r[6] for r in rows], dtype=bool), saturated=np.array([r[7] for r in rows], dtype=bool),
+        core=core, estimates={name: arr for name, arr in signals.items() if name.endswith("_hat")},
+        others={name: arr for name, arr in signals.items() if not name.endswith("_hat")},
+        n_clamped=int(stepper.n_clamped), n_saturated=saturated_any, diverged=diverged, wall=wall,
     )
 
 

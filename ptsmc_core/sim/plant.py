@@ -115,6 +115,7 @@ def _integrator(plant: RobotModel, engine: str):
                 return tree.rk4(q, v, tau, h, n_sub, t0, d=_stage_disturbances(dist, t0, h, n_sub, q.shape[0]))
 
             compiled.engine = "compiled"
+            compiled.tree = tree  # (the fused loop's plant)
             return compiled
     fd = plant.forward_dynamics_fn()
 

@@ -29,6 +29,31 @@ def versions() -> dict[str, str]:
     return out
 
 
+@dataclass
+class LoopLog:
+    """What a closed loop (the Python-driven or the fused one) logged, before it becomes a
+    :class:`RobotRun`: per-sample arrays, the controllers' signals (core ``s``, ``s_a``, ``k``;
+    ``*_hat`` estimates; others) and the run's counters."""
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    q_d: np.ndarray | None
+    dq_d: np.ndarray | None
+    ddq_d: np.ndarray | None
+    tau_cmd: np.ndarray
+    tau: np.ndarray
+    clamped: np.ndarray
+    saturated: np.ndarray
+    core: dict[str, np.ndarray]
+    estimates: dict[str, np.ndarray]
+    others: dict[str, np.ndarray]
+    n_clamped: int
+    n_saturated: int
+    diverged: dict[str, Any] | None
+    wall: float
+
+
 _ARRAY_FIELDS = ("t", "q", "dq", "q_d", "dq_d", "ddq_d", "e", "de", "tau", "tau_cmd", "s", "s_a", "k", "disturbance")
 
 

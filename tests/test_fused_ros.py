@@ -1,0 +1,35 @@
+"""The fused offline loop against a recorded lockstep ROS run (``ptsmc demo``), bit for bit.
+
+The lockstep run's controller sees whole-nanosecond stamps; the fused loop with
+``controller_time="stamp"`` uses the same times, so every recorded state, reference and command
+equals the offline one exactly.
+"""
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ptsmc_core.scenario import PARAMS_DIR, Scenario
+from ptsmc_ros.demo.bag import trace_from_bag
+from support.ros import ENV, PTSMC, REPO
+
+pytestmark = pytest.mark.ros
+
+
+def test_fused_loop_equals_the_recorded_lockstep_run(tmp_path: Path) -> None:
+    duration, out = 1.0, tmp_path / "demo"
+    demo = subprocess.run([*PTSMC, "demo", "--scenario", "example4", "--duration", str(duration), "--out", str(out)],
+                          cwd=REPO, env=ENV, capture_output=True, text=True, timeout=180)
+    assert demo.returncode == 0, demo.stdout + demo.stderr
+    trace = trace_from_bag(out / "bag")
+    run = Scenario.from_params_file(PARAMS_DIR / "example4.yaml").simulate(duration, controller_time="stamp")
+    assert run.metadata["loop"] == "fused"
+    assert trace.t.size == run.t.size == 1001
+    assert np.array_equal(trace.q, run.q)
+    assert np.array_equal(trace.q_d, run.q_d)
+    assert np.array_equal(trace.tau, run.tau_cmd)
+    grid = Scenario.from_params_file(PARAMS_DIR / "example4.yaml").simulate(duration)
+    assert not np.array_equal(trace.tau, grid.tau_cmd)  # the stamps are what makes it exact
