@@ -10,6 +10,7 @@ from .references import ExponentialReference
 from .robot_control.factory import make_controller
 from .robots import RobotSpec, robot_pair
 from .sim.compiled_plant import sine_values
+from .sim.loop import simulate_robot
 from .sim.plant import PlantStepper
 
 
@@ -25,6 +26,9 @@ def warm_up() -> float:
     for kind in ("ptsmc", "adaptive"):  # their constructors compile their kernels
         make_controller(kind, nominal, dict(EXAMPLE3_PARAMS))
     PlantStepper(plant, [0.0, 0.0])  # compiles the plant's ABA/RK4
+    for kind in ("ptsmc", "adaptive"):  # the fused offline loop (one specialization for every run)
+        simulate_robot(plant, make_controller(kind, nominal, dict(EXAMPLE3_PARAMS)), ExponentialReference(),
+                       [0.0, 0.0], t_end=2e-4, loop="fused")
     ExponentialReference()(0.0)
     sine_values(np.zeros((1, 4, 2)), np.zeros(1))
     return time.perf_counter() - t0
