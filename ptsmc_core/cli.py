@@ -1,4 +1,5 @@
-"""``ptsmc reproduce EXPERIMENT``: the paper's examples, figures and tables.
+"""``ptsmc reproduce EXPERIMENT``: the paper's examples, figures and tables; ``ptsmc tune``
+(:mod:`ptsmc_core.tune.cli`): Tc1, Tc2 and the bounds under effort limits.
 
 ROS-free; ``ptsmc_ros.cli.main`` adds the ROS verbs to the same ``ptsmc``
 command.
@@ -16,6 +17,7 @@ from typing import Any
 
 from .jsonable import jsonable
 from .reproduce.progress import Progress
+from .tune.cli import register as register_tune
 
 #: experiment -> (module, function) under ptsmc_core.reproduce
 EXPERIMENTS: dict[str, tuple[str, str]] = {
@@ -95,6 +97,12 @@ def reproduce(args: argparse.Namespace) -> int:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """The ROS-free verbs: ``reproduce`` and ``tune``."""
+    register_reproduce(subparsers)
+    register_tune(subparsers)
+
+
+def register_reproduce(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("reproduce", help="reproduce the paper's examples, figures and tables")
     p.add_argument("experiment", choices=[*EXPERIMENTS, "all"])
     p.add_argument("--out", default="out", help="directory for figures, logs and tables (default: out)")
