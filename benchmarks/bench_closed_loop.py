@@ -1,7 +1,9 @@
 """Benchmark 2: the offline closed loop of Example 3, as a real-time factor.
 
 Candidate: ``simulate_robot`` on Example 3 (two-link arm, Theorem 2, 5 s, control and plant
-step 1e-4 s, RK4, zero-order hold, full log) - the library's own loop.
+step 1e-4 s, RK4, zero-order hold, full log) - the library's own loop, which runs it fused (one
+compiled loop: ``run.metadata["loop"] == "fused"``). Also timed in the same run: the same call
+with ``loop="python"`` (the Python-driven loop, bit-identical results).
 Comparison, in the same run: the same closed loop written the way a user would without this
 library, ``scipy.integrate.solve_ivp`` (RK45, ``max_step=1e-4``) with the controller called
 inside the right-hand side. The ratio compares the two on the same horizon (``--horizon``,
@@ -37,13 +39,14 @@ def _setup():
     return plant, ctrl, ExponentialReference(), example3_disturbance()
 
 
-def library_run(t_end: float) -> tuple[float, dict]:
-    """Wall time of simulate_robot on Example 3 over [0, t_end]."""
+def library_run(t_end: float, loop: str = "auto") -> tuple[float, dict]:
+    """Wall time of simulate_robot on Example 3 over [0, t_end] (and its CPU time in the details)."""
     plant, ctrl, ref, dist = _setup()
-    t0 = time.perf_counter()
-    run = simulate_robot(plant, ctrl, ref, Q0_TWO_LINK, None, t_end, disturbance=dist, dt_control=DT)
-    wall = time.perf_counter() - t0
-    return wall, {"e_final": np.abs(run.e[-1]).max().item(), "steps": run.n_samples - 1}
+    t0, c0 = time.perf_counter(), time.process_time()
+    run = simulate_robot(plant, ctrl, ref, Q0_TWO_LINK, None, t_end, disturbance=dist, dt_control=DT, loop=loop)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return wall, {"e_final": np.abs(run.e[-1]).max().item(), "steps": run.n_samples - 1,
+                  "loop": run.metadata["loop"], "cpu_s": cpu}
 
 
 def solve_ivp_run(t_end: float) -> tuple[float, dict]:
@@ -66,32 +69,39 @@ def solve_ivp_run(t_end: float) -> tuple[float, dict]:
 
 
 def run(rounds: int = 3, horizon: float = 1.0, t_full: float = T_END) -> dict:
-    lib, ivp = [], []
+    runs: dict[str, list[float]] = {"lib": [], "python": [], "ivp": []}
     info = {}
     library_run(0.01)  # warm-up: numba kernels load from the cache (or compile) here, not in a timing
+    library_run(0.01, "python")
     solve_ivp_run(0.01)
+    calls = {"lib": library_run, "python": lambda t: library_run(t, "python"), "ivp": solve_ivp_run}
     for r in range(rounds):  # alternate the order
-        for name in (("lib", "ivp") if r % 2 == 0 else ("ivp", "lib")):
-            wall, meta = (library_run if name == "lib" else solve_ivp_run)(horizon)
-            (lib if name == "lib" else ivp).append(horizon / wall)
+        for name in (list(calls) if r % 2 == 0 else list(calls)[::-1]):
+            wall, meta = calls[name](horizon)
+            runs[name].append(horizon / wall)
             info[name] = meta
             log(f"closed loop {name} [0, {horizon:g}] s: RTF {horizon / wall:.3f} ({meta})")
-    full = []
+    full, full_cpu = [], []
     for _ in range(2):
         wall, meta = library_run(t_full)
         full.append(t_full / wall)
-        log(f"closed loop library [0, {t_full:g}] s: wall {wall:.3f} s, RTF {t_full / wall:.3f} ({meta})")
-    rtf_lib, rtf_ivp, rtf_full = median(lib), median(ivp), median(full)
+        full_cpu.append(t_full / meta["cpu_s"])
+        log(f"closed loop library [0, {t_full:g}] s: wall {wall:.3f} s, RTF {t_full / wall:.3f}, "
+            f"per CPU second {t_full / meta['cpu_s']:.3f} ({meta})")
+    rtf_lib, rtf_py, rtf_ivp, rtf_full = median(runs["lib"]), median(runs["python"]), median(runs["ivp"]), median(full)
     ratio = rtf_lib / rtf_ivp
     line = summary(
         "closed_loop_rtf", rtf_full, "sim s/wall s", ratio,
         f"solve_ivp RK45 max_step=1e-4 with the controller in the RHS (RTF {rtf_ivp:.3g} vs library "
         f"{rtf_lib:.3g} on [0, {horizon:g}] s)",
-        f"Example 3, {t_full:g} s, dt 1e-4 s, RK4",
+        f"Example 3, {t_full:g} s, dt 1e-4 s, RK4, loop {info['lib']['loop']}; Python-driven loop RTF "
+        f"{rtf_py:.3g} ({rtf_lib / rtf_py:.3g}x); per CPU second {median(full_cpu):.3g}",
     )
     return {"name": "closed_loop_rtf", "line": line, "rtf_full": rtf_full, "rtf_full_runs": full,
-            "rtf_library_horizon": lib, "rtf_solve_ivp_horizon": ivp, "horizon_s": horizon,
-            "speedup_vs_solve_ivp": ratio, "details": info}
+            "rtf_full_per_cpu_s": full_cpu, "rtf_library_horizon": runs["lib"],
+            "rtf_python_loop_horizon": runs["python"],
+            "rtf_solve_ivp_horizon": runs["ivp"], "horizon_s": horizon, "speedup_vs_solve_ivp": ratio,
+            "speedup_vs_python_loop": rtf_lib / rtf_py, "details": info}
 
 
 def main(argv=None) -> None:

@@ -1,4 +1,4 @@
-"""Run the five benchmarks; stdout: one ``bench NAME: VALUE UNIT; ratio R vs COMPARISON`` line
+"""Run the six benchmarks; stdout: one ``bench NAME: VALUE UNIT; ratio R vs COMPARISON`` line
 each, nothing else. Details go to stderr and to a JSON file (default ``out/bench/bench.json``).
 
     python benchmarks/run_all.py [--quick] [--json PATH] [--only NAME ...]
@@ -22,10 +22,11 @@ import bench_controller
 import bench_montecarlo
 import bench_ros_lockstep
 import bench_ros_realtime
+import bench_tune
 from _common import ROOT, log, machine
 
 UNITS = {"controller_update": "us", "closed_loop_rtf": "sim s/wall s", "montecarlo": "runs/s",
-         "ros_lockstep": "sim s/wall s", "ros_realtime": "ms p50 latency"}
+         "ros_lockstep": "sim s/wall s", "ros_realtime": "ms p50 latency", "tune_example3": "s wall"}
 
 
 def benchmarks(quick: bool):
@@ -38,6 +39,7 @@ def benchmarks(quick: bool):
         "ros_lockstep": lambda: bench_ros_lockstep.run(seconds=3.0 if quick else 6.0,
                                                        round_trips=1000 if quick else 3000),
         "ros_realtime": lambda: bench_ros_realtime.run(seconds=3.0 if quick else 8.0, warmup=1.0 if quick else 2.0),
+        "tune_example3": lambda: bench_tune.run(rounds=1 if quick else 2),
     }
 
 

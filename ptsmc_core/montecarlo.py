@@ -17,8 +17,10 @@ interface, so the same call scales from one process to all cores to a cluster::
     results = run_many(cases, client)                # an existing Dask cluster
     results = run_many(cases, ray.util.multiprocessing.Pool())  # or anything with .map
 
-Results come back in the order of ``cases`` whatever the engine, and are identical (bit for bit)
-to the serial ones: each case carries everything that defines it (its seed, model error and
+Each run goes through :func:`~ptsmc_core.sim.loop.simulate_robot`, which runs the paper's
+controllers on the fused compiled loop (``result["loop"] == "fused"``; the baselines fall back to
+the Python-driven loop). Results come back in the order of ``cases`` whatever the engine, and
+are identical (bit for bit) to the serial ones: each case carries everything that defines it (its seed, model error and
 initial state) and the simulation is deterministic. Dask is an optional extra
 (``pip install 'ptsmc[dist]'``); nothing here imports it unless asked to.
 
@@ -145,6 +147,7 @@ def run_case(case: MonteCarloCase) -> dict[str, Any]:
         "settled_within_tc": (not diverged) and all(t is not None and t <= tc for t in ts),
         "n_clamped_steps": int(run.metadata["n_clamped_steps"]),
         "n_saturated_steps": int(run.metadata["n_saturated_steps"]),
+        "loop": run.metadata["loop"],
         "wall_time_s": wall,
     }
 

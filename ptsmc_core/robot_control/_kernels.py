@@ -18,6 +18,9 @@ import numpy as np
 from .. import _jit_ops as ops
 from ..control_law import _law, law_tuple
 from ..jit import njit
+from ..sim._cache import drop_stale_cache
+
+drop_stale_cache(__file__, "control_law.py", "_jit_ops.py")  # _law and its operations are compiled in
 
 #: rows of ``out`` (both kernels), then Theorem 3's new estimates b0_hat, b1_hat, b2_hat
 E1, E2, K, U, S, S_A, ACC, B_HAT = 0, 1, 2, 3, 4, 5, 6, 7

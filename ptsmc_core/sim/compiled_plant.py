@@ -21,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..jit import njit
+from ._cache import drop_stale_cache
 from .spatial import (
     _ARMATURE,
     _AXIS,
@@ -52,6 +53,8 @@ from .spatial import (
     _motion_in_child,
     _rnea,
 )
+
+drop_stale_cache(__file__, "sim/spatial.py")
 
 _REVOLUTE, _PRISMATIC = 0, 1
 

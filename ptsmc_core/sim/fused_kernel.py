@@ -17,8 +17,12 @@ import numpy as np
 from ..jit import njit
 from ..references import _exponential, _sinusoid
 from ..robot_control._kernels import ACC, B_HAT, theorem2_joints, theorem3_joints
+from ._cache import drop_stale_cache
 from .compiled_plant import _NO_VALUES, _rk4_into
 from .spatial import _rnea
+
+drop_stale_cache(__file__, "sim/compiled_plant.py", "sim/spatial.py", "robot_control/_kernels.py", "control_law.py",
+                 "_jit_ops.py", "references.py")
 
 #: ``status`` of :func:`fused_steps`
 RUNNING, FINISHED, BAD_TORQUE, DIVERGED = 0, 1, 2, 3
