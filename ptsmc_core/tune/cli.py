@@ -113,9 +113,11 @@ def _run(args: argparse.Namespace) -> int:
     print(_table(rec, limit))
     print(f"recommended: Tc1 = {best.Tc1:.4g} s, Tc2 = {best.Tc2:.4g} s (Tc1 + Tc2 = {best.total:.4g} s); "
           f"tau_max {_fmt(best.tau_max)}, settling {_fmt(best.settling_time)} s")
+    lowest = min(p.total for p in rec.curve if p is not rec.below)
     print(f"at {rec.margin:g} x: tau_max {_fmt(rec.below.tau_max)} "
           + ("exceeds the limit (the recommendation is tight)" if not rec.below.feasible else
-             "still within the limit (not tight: the peak is not monotone in Tc here)"))
+             f"still within the limit: lower --tc-range MIN ({lowest:g} s)" if best.total <= lowest * (1 + 1e-12)
+             else "still within the limit (not tight: the peak is not monotone in Tc here)"))
     if not args.no_check:
         result["check"] = _check(problem, rec)
         c = result["check"]
