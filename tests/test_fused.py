@@ -20,6 +20,7 @@ from ptsmc_core.references import ExponentialReference, HoldReference, SinusoidR
 from ptsmc_core.robot_control.factory import make_controller
 from ptsmc_core.robots import RobotSpec, build_robot, robot_pair
 from ptsmc_core.scenario import PARAMS_DIR, Scenario
+from ptsmc_core.sim._cache import drop_stale_cache
 from ptsmc_core.sim.compiled_plant import CompiledTree
 from ptsmc_core.sim.loop import simulate_robot
 from ptsmc_core.sim.plant import PlantDiverged
@@ -214,3 +215,25 @@ def test_controllers_use_the_compiled_rnea(arm) -> None:
     _, nominal = arm
     ctrl = controller("proposed", nominal)
     assert ctrl._tree is not None and ctrl._rnea == ctrl._tree.inverse_dynamics
+
+
+def test_a_cache_compiled_with_changed_kernels_is_dropped(tmp_path) -> None:
+    """numba keys a cache on the function's own file: the kernels compiled in from other files
+    are tracked by their sources' digest."""
+    (tmp_path / "dep.py").write_text("x = 1\n")
+    module = tmp_path / "kernel.py"
+    module.write_text("")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    files = [cache / "kernel.f-1.py311.nbi", cache / "kernel.f-1.py311.1.nbc", cache / "other.f-1.py311.nbi"]
+    for f in files:
+        f.write_text("")
+    drop_stale_cache(str(module), "dep.py", root=tmp_path)  # no stamp yet: dropped
+    assert [f.exists() for f in files] == [False, False, True]
+    for f in files[:2]:
+        f.write_text("")
+    drop_stale_cache(str(module), "dep.py", root=tmp_path)  # same sources: kept
+    assert all(f.exists() for f in files)
+    (tmp_path / "dep.py").write_text("x = 2\n")
+    drop_stale_cache(str(module), "dep.py", root=tmp_path)  # a dependency changed: dropped
+    assert [f.exists() for f in files] == [False, False, True]

@@ -20,11 +20,12 @@ def _cache_dirs(module_file: Path) -> list[Path]:
     return dirs
 
 
-def drop_stale_cache(module_file: str, *dependencies: str) -> None:
+def drop_stale_cache(module_file: str, *dependencies: str, root: Path | None = None) -> None:
     """Remove ``module_file``'s numba cache files when the sources of ``dependencies`` (paths
-    relative to the package root, ``ptsmc_core/``) differ from those it was cached with."""
+    relative to ``root``, default the package root ``ptsmc_core/``) differ from those it was
+    cached with."""
     module = Path(module_file).resolve()
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[1] if root is None else Path(root)
     digest = hashlib.sha256(b"".join((root / dep).read_bytes() for dep in dependencies)).hexdigest()
     for directory in _cache_dirs(module):
         stamp = directory / f"{module.stem}.deps"
