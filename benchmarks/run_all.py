@@ -23,10 +23,12 @@ import bench_controller
 import bench_montecarlo
 import bench_ros_lockstep
 import bench_ros_realtime
+import bench_tune
 from _common import ROOT, log, machine
 
 UNITS = {"controller_update": "us", "closed_loop_rtf": "sim s/wall s", "montecarlo": "runs/s",
-         "ros_lockstep": "sim s/wall s", "ros_realtime": "ms p50 latency", "cli_node_list_warm": "s"}
+         "ros_lockstep": "sim s/wall s", "ros_realtime": "ms p50 latency", "cli_node_list_warm": "s",
+         "tune_example3": "s wall"}
 
 
 def benchmarks(quick: bool):
@@ -40,6 +42,7 @@ def benchmarks(quick: bool):
                                                        round_trips=1000 if quick else 3000),
         "ros_realtime": lambda: bench_ros_realtime.run(seconds=3.0 if quick else 8.0, warmup=1.0 if quick else 2.0),
         "cli_node_list_warm": lambda: bench_cli.run(rounds=2 if quick else 5),
+        "tune_example3": lambda: bench_tune.run(rounds=1 if quick else 2),
     }
 
 
