@@ -97,12 +97,7 @@ def reproduce(args: argparse.Namespace) -> int:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """The ROS-free verbs: ``reproduce`` and ``tune``."""
-    register_reproduce(subparsers)
-    register_tune(subparsers)
-
-
-def register_reproduce(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``reproduce`` command."""
     p = subparsers.add_parser("reproduce", help="Reproduce the paper's examples, figures and tables")
     p.add_argument("experiment", choices=[*EXPERIMENTS, "all"])
     p.add_argument("--out", default="out", help="directory for figures, logs and tables (default: out)")
@@ -114,6 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="ptsmc")
     sub = parser.add_subparsers(dest="command", required=True)
     register(sub)
+    register_tune(sub)
     args = parser.parse_args(argv)
     return args.func(args)
 

@@ -98,6 +98,7 @@ class SimRobot(Node):
         self._latest: Command | None = None  # realtime: the command in effect
         self._latest_at = -math.inf  # ... its wall receive time
         self._published_ns = -1  # stamp of the state published last [ns]
+        self._first_published_at = 0.0  # when that state first went out
         self._finished_logged = False
         self._dropped = 0
         self._dropped_reported = 0
@@ -248,6 +249,8 @@ class SimRobot(Node):
         sec, nanosec = divmod(ns, 1_000_000_000)
         self._state_out.send_raw(self._state_msg.build(sec, nanosec, effort=tau, position=q, velocity=dq))
         self._counts["states_published"] += 1
+        if ns != self._published_ns:
+            self._first_published_at = time.monotonic()  # a re-send keeps the time the state first went out
         self._published_ns = ns
         if self.lockstep:
             self.gate.published(ns)
@@ -407,7 +410,7 @@ class SimRobot(Node):
         self._dropped_reported = self._dropped
         stamped = self._stamped_sub.publisher_count()
         plain = self.count_publishers(COMMAND_TOPIC)
-        waiting = now - self._published_at if self.lockstep and self.gate.waiting_for is not None else 0.0
+        waiting = now - self._first_published_at if self.lockstep and self.gate.waiting_for is not None else 0.0
         timeout = v["command_timeout"]
         unmatched = self.gate.counts["commands_unmatched"] + self.gate.counts["commands_unexpected"]
         if self._diverged:

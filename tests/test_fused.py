@@ -125,7 +125,7 @@ def test_divergence_is_reported_identically(arm) -> None:
     """A huge controller bound blows the plant up: the same truncated run and reason, or the
     same PlantDiverged."""
     plant, nominal = arm
-    ctrl = controller("proposed", nominal, b0=(1e300,), s0=0.0)
+    ctrl = controller("proposed", nominal, b0=(1e300,), s0=0.0, effort_limit=(np.inf,))
     args = (plant, ctrl, ExponentialReference(), Q0_TWO_LINK, None, 0.05)
     python, fused = both(*args, dt_control=1e-3, on_diverge="stop")
     assert python.metadata["diverged"] is not None

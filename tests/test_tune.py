@@ -103,7 +103,7 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
 
 def _params_file(tmp_path: Path, **controller) -> str:
     c, s = load_params_file(EX3)
-    path = tmp_path / "case.yaml"
+    path = tmp_path / f"case{len(list(tmp_path.glob('case*.yaml')))}.yaml"
     path.write_text(render_params_yaml([(CONTROLLER_NODE, CONTROLLER_NODE_SCHEMA, {**c, **controller}),
                                         (SIM_NODE, SIM_SCHEMA, s)]))
     return str(path)
@@ -111,7 +111,8 @@ def _params_file(tmp_path: Path, **controller) -> str:
 
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
     cases = [
-        ((EX3,), "no effort limit anywhere: give --effort-limit or set effort_limit in the controller section"),
+        ((_params_file(tmp_path, effort_limit=(float("inf"),)),),
+         "no effort limit anywhere: give --effort-limit or set effort_limit in the controller section"),
         ((EX3, "--effort-limit", "50", "--tc-range", "2", "20", "--grid", "2"),
          "infeasible even at the largest Tc1 + Tc2 = 20 s: joint 1 needs"),
         ((EX3, "--effort-limit", "50", "50", "50"), "--effort-limit takes one positive value or one per joint (2)"),

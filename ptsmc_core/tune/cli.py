@@ -18,7 +18,7 @@ EXIT_BAD_INPUT = 2
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
-        "tune", help="choose Tc1, Tc2 under effort limits (and the bounds b0, b1, b2) for a params file",
+        "tune", help="Choose Tc1, Tc2 under effort limits (and the bounds b0, b1, b2) for a params file",
         description="Find the smallest Tc1 + Tc2 (the file's Tc1:Tc2 split kept) at which the commanded, "
                     "unclamped peak |tau_i| stays within the effort limit on every joint, over the run and over "
                     "sampled initial errors and model scalings; optionally convert a joint-torque disturbance "

@@ -2,10 +2,11 @@
 joint_trajectory_controller checks one.
 
 Every controlled joint named once (other names refused), ``time_from_start`` >= 0 and strictly
-increasing, finite values, positions within the nominal model's position limits (where it has
-finite ones); reordered by name and interpolated by :class:`~ptsmc_core.references.SampledReference`
-(positions only: clamped cubic spline; with velocities: cubic Hermite; with accelerations:
-quintic), starting at ``header.stamp`` (zero = the latest state's time); a first point after the
+increasing, finite values, positions within the nominal model's position limits (within
+±``UNLIMITED`` for a joint without limits); reordered by name and interpolated by
+:class:`~ptsmc_core.references.SampledReference` (positions only: clamped cubic spline; with
+velocities: cubic Hermite; with accelerations: quintic), starting at ``header.stamp`` (zero = the
+latest state's time); a first point after the
 start is joined from the measured state.
 """
 from __future__ import annotations
@@ -16,6 +17,9 @@ import numpy as np
 from trajectory_msgs.msg import JointTrajectory
 
 from ptsmc_core.references import HoldReference, Reference, SampledReference
+
+#: The range allowed to a joint without position limits [rad or m]: a reference beyond it is an error.
+UNLIMITED = 1e4
 
 
 def _seconds(duration) -> float:
@@ -46,7 +50,7 @@ def trajectory_reference(msg: JointTrajectory, joints: Sequence[str], t_now: flo
         return a
 
     q, dq, ddq = column("positions"), column("velocities"), column("accelerations")
-    lower, upper = limits
+    lower, upper = (np.where(np.isfinite(bound), bound, sign * UNLIMITED) for bound, sign in zip(limits, (-1, 1)))
     outside = (q < lower) | (q > upper)
     if outside.any():
         k, j = np.argwhere(outside)[0]

@@ -28,6 +28,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ptsmc_core.scenario import PARAMS_DIR, ControllerConfig, load_params_file
+from ptsmc_core.scenario.names import STAMPED_COMMAND_TOPIC
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -36,6 +37,8 @@ DOMAIN_ID = int(ENV["ROS_DOMAIN_ID"])
 PTSMC = [sys.executable, "-m", "ptsmc_ros.cli.main"]
 CONTROLLER, SIM = "/ptsmc_controller", "/sim_robot"
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+#: For a probe that must see every message of a 1-2 kHz loop while the test process is slow.
+EVERY = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE)
 DISCOVERY = 15.0  # generous: a new peer can take ~3 s to appear
 
 
@@ -160,7 +163,15 @@ class Probe:
 
     # -- topics
     def watch_states(self) -> None:
-        self.node.create_subscription(JointState, "/joint_states", self.states.append, RELIABLE)
+        self.node.create_subscription(JointState, "/joint_states", self.states.append, EVERY)
+
+    def watch_stamped_commands(self) -> None:
+        """Collect ``(stamp [ns], frame_id, effort)`` of every stamped command into ``stamped``."""
+        self.stamped: list[tuple[int, str, tuple[float, ...]]] = []
+        self.node.create_subscription(
+            JointState, STAMPED_COMMAND_TOPIC,
+            lambda m: self.stamped.append((m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec,
+                                           m.header.frame_id, tuple(m.effort))), EVERY)
 
     def watch_diagnostics(self, prefix: str = "") -> None:
         """Collect the /diagnostics statuses whose name starts with ``prefix`` into ``diagnostics``."""
