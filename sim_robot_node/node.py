@@ -338,7 +338,7 @@ class SimRobot(Node):
             if not self._step(held):
                 return
             self._publish_state()
-            self.loop_stats.record(now, time.monotonic(), overrun=overrun, clamped=self._clamped_last)
+            self.loop_stats.record(now, time.monotonic(), overruns=overrun, clamped=self._clamped_last)
             self._next_step = self._wall_ref + (self.stepper.t - self._t_ref) / self._rtf + self.stepper.dt / self._rtf
             now = time.monotonic()
         if now >= self._next_step:

@@ -94,7 +94,7 @@ class PTSMCControllerNode(Node):
         self._jump_last = ""
         self._stats = {"updates": 0, "commands": 0, "repeated_stamps": 0, "rejected": 0, "skipped": 0,
                        "saturated": 0, "clamped": 0, "nonfinite": 0, "time_jumps": 0, "stale_commands": 0}
-        self.loop_stats = LoopStats(v["diagnostics_window"])
+        self.loop_stats = LoopStats(v["diagnostics_window"], skipping=True)
 
         self.commands = CommandOutput(self, self.joints)
         self.monitors = MonitorOutput(self, self.joints)
@@ -159,7 +159,7 @@ class PTSMCControllerNode(Node):
         self._rx_last = start
         self._stale = False
         clamped = self._control(newest, start)
-        self.loop_stats.record(start, time.monotonic(), overrun=valid > 1, clamped=clamped)
+        self.loop_stats.record(start, time.monotonic(), overruns=valid - 1, clamped=clamped)
 
     def _control(self, state: State, now: float) -> bool:
         """Control one state; whether the command was clamped."""
@@ -333,13 +333,13 @@ class PTSMCControllerNode(Node):
             level, message = ERROR, (f"{len(self._jumps)} time jumps in the last second: conflicting joint states "
                                      f"({publishers} publishers on {STATE_TOPIC}); {v['stale_output']} output sent")
         elif loop.overrun_share > v["overrun_error"]:
-            level, message = ERROR, f"late: {loop.overruns} of {loop.cycles} states skipped in the last window"
+            level, message = ERROR, f"late: {loop.overruns} of {loop.cycles + loop.overruns} states skipped in the last window"
         elif loop.clamp_share > v["clamp_warn"]:
             level, message = WARN, (f"saturated: {loop.clamp_share:.0%} of the commands clamped at the effort limit; "
                                     "the predefined-time bound does not hold while saturated (ptsmc tune chooses "
                                     "Tc1, Tc2 the actuators can afford)")
         elif loop.overrun_share > v["overrun_warn"]:
-            level, message = WARN, f"late: {loop.overruns} of {loop.cycles} states skipped in the last window"
+            level, message = WARN, f"late: {loop.overruns} of {loop.cycles + loop.overruns} states skipped in the last window"
         elif publishers > 1:
             level, message = WARN, f"{publishers} publishers on {STATE_TOPIC}: states may come from another source"
         elif self.controller.last is not None and self.controller.last.saturated:

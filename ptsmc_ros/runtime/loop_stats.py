@@ -1,7 +1,8 @@
 """Loop-timing statistics over a sliding window, as ros2_control reports for its update loop.
 
-Each control cycle records its wall time, how long its own work took and two flags (an overrun:
-the node fell behind; a clamp: the command hit the effort limit). :meth:`LoopStats.summary`
+Each control cycle records its wall time, how long its own work took, its overruns (how far the node
+fell behind: the sim's step on a stale command counts 1, the controller's states skipped at one
+wake-up count each) and whether its command hit the effort limit. :meth:`LoopStats.summary`
 reduces the cycles of the last ``window`` seconds to percentiles and shares for ``/diagnostics``.
 Recording is a few stores into preallocated arrays (no allocation per cycle); the reduction runs
 at the diagnostics rate.
@@ -30,6 +31,7 @@ class LoopSummary:
     compute_p99: float
     overruns: int
     clamped: int
+    skipping: bool = False  #: overruns are skipped inputs, not cycles (the controller)
 
     @property
     def rate(self) -> float:
@@ -38,7 +40,9 @@ class LoopSummary:
 
     @property
     def overrun_share(self) -> float:
-        return self.overruns / self.cycles if self.cycles else 0.0
+        """Overrun cycles per cycle; for a skipping node, skipped inputs per input received."""
+        total = self.cycles + self.overruns if self.skipping else self.cycles
+        return self.overruns / total if total else 0.0
 
     @property
     def clamp_share(self) -> float:
@@ -59,23 +63,25 @@ class LoopSummary:
 class LoopStats:
     """Per-cycle records in a ring buffer; ``summary()`` over the last ``window`` seconds."""
 
-    def __init__(self, window: float = 1.0, capacity: int = CAPACITY) -> None:
+    def __init__(self, window: float = 1.0, capacity: int = CAPACITY, skipping: bool = False) -> None:
         self.window = float(window)
+        self.skipping = skipping
         self._wall = np.full(capacity, -np.inf)
         self._period = np.zeros(capacity)
         self._compute = np.zeros(capacity)
-        self._overrun = np.zeros(capacity, dtype=bool)
+        self._overrun = np.zeros(capacity, dtype=np.int64)
         self._clamped = np.zeros(capacity, dtype=bool)
         self._i = 0
         self._last = None  # wall time of the previous cycle
 
-    def record(self, start: float, end: float, overrun: bool = False, clamped: bool = False) -> None:
-        """One cycle that began at ``start`` and finished its work at ``end`` (``time.monotonic()``)."""
+    def record(self, start: float, end: float, overruns: int = 0, clamped: bool = False) -> None:
+        """One cycle that began at ``start`` and finished its work at ``end`` (``time.monotonic()``),
+        with its ``overruns`` (0 or 1 for the sim; the states skipped for the controller)."""
         i = self._i
         self._wall[i] = start
         self._period[i] = start - self._last if self._last is not None else np.nan
         self._compute[i] = end - start
-        self._overrun[i] = overrun
+        self._overrun[i] = overruns
         self._clamped[i] = clamped
         self._last = start
         self._i = (i + 1) % self._wall.size
@@ -89,7 +95,7 @@ class LoopStats:
         recent = self._wall > now - self.window
         n = int(recent.sum())
         if n == 0:
-            return LoopSummary(0, self.window, *(np.nan,) * 5, 0, 0)
+            return LoopSummary(0, self.window, *(np.nan,) * 5, 0, 0, self.skipping)
         periods = self._period[recent]
         periods = periods[np.isfinite(periods)]
         compute = self._compute[recent]
@@ -97,4 +103,4 @@ class LoopStats:
             if periods.size else (np.nan, np.nan, np.nan)
         return LoopSummary(n, self.window, float(p50), float(p99), float(pmax),
                            float(np.percentile(compute, 50)), float(np.percentile(compute, 99)),
-                           int(self._overrun[recent].sum()), int(self._clamped[recent].sum()))
+                           int(self._overrun[recent].sum()), int(self._clamped[recent].sum()), self.skipping)

@@ -189,7 +189,8 @@ class Probe:
             found[:] = [s for s in self.diagnostics[begin:] if s.name.startswith(node) and predicate(s)]
             return bool(found)
 
-        ours = lambda: [status_values(s) for s in self.diagnostics[begin:] if s.name.startswith(node)]  # noqa: E731
+        ours = lambda: [(s.level, s.message, status_values(s))  # noqa: E731
+                        for s in self.diagnostics[begin:] if s.name.startswith(node)]
         assert self.spin_until(seen, timeout), ours()
         return found[0]
 
