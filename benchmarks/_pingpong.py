@@ -1,106 +1,164 @@
-"""The ROS lockstep floor: the JointState -> Float64MultiArray round trip, no computation.
+"""The floors of the ROS lockstep loop: the state -> stamped command round trip, no computation.
 
-    python _pingpong.py sim EXECUTOR N_ROUND_TRIPS NV   # publishes states, waits for each command
-    python _pingpong.py ctrl EXECUTOR NV                # answers each state with a command
+    python _pingpong.py ctrl {raw|typed} NV
+    python _pingpong.py sim  {raw|typed} NV WARMUP N_ROUND_TRIPS PEER_PID
 
-Same topics, message types and QoS as sim_robot_node / ptsmc_controller. The ``sim`` side
-prints one JSON line (round trips, wall time, rate) when done and exits.
+The topics, message types and QoS are the nodes' (``/joint_states`` JointState; the stamped
+command ``/effort_controller/commands_stamped``, a JointState carrying the state's stamp).
+
+- ``raw``: the physical floor for Python: rclpy's C-level subscription and wait set (no
+  executor), serialized bytes both ways (the sim patches the stamp into a pre-serialized state,
+  the controller copies it into a pre-serialized command), ``publish_raw``;
+- ``typed``: what rclpy's ordinary API gives: an EventsExecutor (``spin_once`` loop), typed
+  messages both ways.
+
+The sim side measures N round trips after WARMUP and prints one JSON line: round trips per
+second and the CPU time per round trip of both processes (all threads, from
+``/proc/PID/task/*/schedstat``: exact, unlike the tick-sampled ``stat`` times).
 """
 from __future__ import annotations
 
 import json
+import os
+import struct
 import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from rclpy.type_support import check_is_valid_msg_type
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
-STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _ros import cpu_seconds  # noqa: E402
+
+STATE_TOPIC, COMMAND_TOPIC = "/joint_states", "/effort_controller/commands_stamped"
+STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # as the controller's
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-DT_NS = 1_000_000  # 1 kHz control period
+DT_NS = 1_000_000  # 1 kHz
+STAMP = struct.Struct("<iI")  # header.stamp right after the 4-byte CDR encapsulation header
 
 
-sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from _ros import make_executor, spin  # noqa: E402
+def state_message(nv: int, k: int = 0) -> JointState:
+    msg = JointState(name=[f"joint{i + 1}" for i in range(nv)], position=[0.1] * nv, velocity=[0.0] * nv,
+                     effort=[0.0] * nv)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * DT_NS, 1_000_000_000)
+    return msg
 
 
-class Ctrl(Node):
-    def __init__(self, nv: int) -> None:
-        super().__init__("pingpong_ctrl")
-        self.zeros = [0.0] * nv
-        self.pub = self.create_publisher(Float64MultiArray, "/effort_controller/commands", COMMAND_QOS)
-        self.create_subscription(JointState, "/joint_states", self.on_state, STATE_QOS)
-
-    def on_state(self, msg: JointState) -> None:
-        self.pub.publish(Float64MultiArray(data=self.zeros))
+def command_message(nv: int) -> JointState:
+    return JointState(name=[f"joint{i + 1}" for i in range(nv)], effort=[0.0] * nv)
 
 
-class Sim(Node):
-    def __init__(self, n: int, nv: int) -> None:
-        super().__init__("pingpong_sim")
-        self.n, self.k = n, 0
-        self.names = [f"joint{i + 1}" for i in range(nv)]
-        self.q = [0.0] * nv
-        self.pub = self.create_publisher(JointState, "/joint_states", STATE_QOS)
-        self.sub = self.create_subscription(Float64MultiArray, "/effort_controller/commands", self.on_cmd, COMMAND_QOS)
-        self.started = False
-        self.limit_s = 30.0
-        self.t0 = None
-        self.done = False
-        self.create_timer(0.01, self.watch)
+class Meter:
+    """Round trips and CPU time of both processes over the measured window."""
 
-    def publish(self) -> None:
-        msg = JointState(name=self.names, position=self.q, velocity=self.q, effort=self.q)
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(self.k * DT_NS, 1_000_000_000)
-        self.pub.publish(msg)
+    def __init__(self, warmup: int, n: int, peer: int) -> None:
+        self.warmup, self.n, self.peer = warmup, n, peer
+        self.k = 0
+        self.t0 = self.cpu0 = None
 
-    def watch(self) -> None:
-        if self.started and not self.done and time.perf_counter() - self.t0 > self.limit_s:
-            self.finish(complete=False)
-            return
-        if not self.started and self.sub.get_publisher_count() > 0 and self.pub.get_subscription_count() > 0:
-            self.started = True
-            time.sleep(0.5)  # let discovery settle on both sides
-            self.t0 = time.perf_counter()
-            self.publish()
-
-    def on_cmd(self, msg: Float64MultiArray) -> None:
-        if not self.started or self.done:
-            return
+    def count(self) -> bool:
+        """One round trip done; True when the window is complete."""
         self.k += 1
-        if self.k >= self.n:
-            self.finish(complete=True)
-        else:
-            self.publish()
+        if self.k == self.warmup:
+            self.t0, self.cpu0 = time.perf_counter(), (cpu_seconds(os.getpid()), cpu_seconds(self.peer))
+        elif self.k == self.warmup + self.n:
+            wall = time.perf_counter() - self.t0
+            cpu = (cpu_seconds(os.getpid()) - self.cpu0[0], cpu_seconds(self.peer) - self.cpu0[1])
+            print(json.dumps({"round_trips": self.n, "wall_s": wall, "round_trips_per_s": self.n / wall,
+                              "cpu_us_per_round_trip": {"sim": cpu[0] / self.n * 1e6,
+                                                        "controller": cpu[1] / self.n * 1e6}}), flush=True)
+            return True
+        return False
 
-    def finish(self, complete: bool) -> None:
-        wall = time.perf_counter() - self.t0
-        self.done = True
-        print(json.dumps({"round_trips": self.k, "wall_s": wall, "round_trips_per_s": self.k / wall,
-                          "sim_s_per_wall_s": self.k * DT_NS * 1e-9 / wall, "complete": complete}), flush=True)
-        rclpy.try_shutdown()  # ends the spin loop
+
+def matched(node, sub_count, pub_count, timeout: float = 30.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if sub_count() > 0 and pub_count() > 0:
+            time.sleep(0.5)  # discovery settles on both sides
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def run_raw(role: str, nv: int, meter: Meter | None) -> None:
+    node = rclpy.create_node(f"pingpong_{role}")
+    sim = role == "sim"
+    pub = node.create_publisher(JointState, STATE_TOPIC if sim else COMMAND_TOPIC, STATE_QOS if sim else COMMAND_QOS)
+    check_is_valid_msg_type(JointState)
+    sub = _rclpy.Subscription(node.handle, JointState, COMMAND_TOPIC if sim else STATE_TOPIC,
+                              (COMMAND_QOS if sim else STATE_QOS).get_c_qos_profile())
+    ws = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
+    publish, take = pub.handle.publish_raw, sub.take_message
+    out = bytearray(serialize_message(state_message(nv) if sim else command_message(nv)))
+    if sim:
+        if not matched(node, pub.get_subscription_count, sub.get_publisher_count):
+            raise SystemExit("no peer")
+        publish(bytes(out))
+    k = 0
+    while rclpy.ok():
+        ws.clear_entities()
+        ws.add_subscription(sub)
+        ws.wait(100_000_000)
+        got = take(JointState, True)
+        if got is None:
+            continue
+        if sim:
+            if meter.count():
+                return
+            k += 1
+            STAMP.pack_into(out, 4, *divmod(k * DT_NS, 1_000_000_000))
+        else:
+            out[4:12] = got[0][4:12]  # answer with the state's stamp
+        publish(bytes(out))
+
+
+def run_typed(role: str, nv: int, meter: Meter | None) -> None:
+    from rclpy.experimental import EventsExecutor
+
+    node = rclpy.create_node(f"pingpong_{role}")
+    sim = role == "sim"
+    pub = node.create_publisher(JointState, STATE_TOPIC if sim else COMMAND_TOPIC, STATE_QOS if sim else COMMAND_QOS)
+    done = []
+    if sim:
+        k = [0]
+
+        def on_command(msg: JointState) -> None:
+            if done or meter.count():
+                done.append(True)
+                return
+            k[0] += 1
+            pub.publish(state_message(nv, k[0]))
+    else:
+        def on_state(msg: JointState) -> None:
+            command = command_message(nv)
+            command.header.stamp = msg.header.stamp
+            pub.publish(command)
+    sub = node.create_subscription(JointState, COMMAND_TOPIC if sim else STATE_TOPIC,
+                                   on_command if sim else on_state, COMMAND_QOS if sim else STATE_QOS)
+    executor = EventsExecutor()
+    executor.add_node(node)
+    if sim:
+        if not matched(node, pub.get_subscription_count, sub.get_publisher_count):
+            raise SystemExit("no peer")
+        pub.publish(state_message(nv))
+    while rclpy.ok() and not done:
+        executor.spin_once(timeout_sec=0.1)  # (EventsExecutor.spin() runs no Python callback in rclpy 7.1.6)
 
 
 def main() -> None:
-    role, kind = sys.argv[1], sys.argv[2]
+    role, kind, nv = sys.argv[1], sys.argv[2], int(sys.argv[3])
+    meter = Meter(int(sys.argv[4]), int(sys.argv[5]), int(sys.argv[6])) if role == "sim" else None
     rclpy.init()
-    node = Sim(int(sys.argv[3]), int(sys.argv[4])) if role == "sim" else Ctrl(int(sys.argv[3]))
-    ex = make_executor(kind)
-    ex.add_node(node)
     try:
-        spin(ex, kind)
-    except (KeyboardInterrupt, SystemExit, ExternalShutdownException):
+        (run_raw if kind == "raw" else run_typed)(role, nv, meter)
+    except KeyboardInterrupt:
         pass
     finally:
-        try:
-            ex.shutdown()
-            node.destroy_node()
-        except Exception:
-            pass
         rclpy.try_shutdown()
 
 

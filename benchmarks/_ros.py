@@ -1,20 +1,9 @@
-"""ROS 2 plumbing of the ROS benchmarks: a private domain, process start/stop, node runners.
+"""ROS 2 plumbing of the ROS benchmarks: a private domain, processes, CPU time, a CPU hog.
 
-Processes get ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a private ``ROS_DOMAIN_ID``
-(from this process's pid, 0..101) and are killed (process group) in ``finally``.
-
-``python benchmarks/_ros.py run {sim|controller} EXECUTOR [--code DIR] --ros-args ...`` runs the
-project's node with the chosen executor loop - the nodes themselves are not modified:
-
-- ``events``: the node's own ``main`` (``ptsmc_ros.runtime.process.run_node``: rclpy's experimental
-  EventsExecutor in a ``spin_once(timeout_sec=0.1)`` loop; its ``spin()`` never runs a Python
-  callback in rclpy 7.1.6, see :func:`spin`), what the console scripts run;
-- ``single``: a SingleThreadedExecutor in the same ``spin_once`` loop (the nodes' earlier loop;
-  ``PTSMC_EXECUTOR=single`` selects it in the console scripts too);
-- ``spin``: a SingleThreadedExecutor's ``spin()`` (no timeout: no timer per wait).
-
-``--code DIR`` puts DIR first on ``sys.path``: its ``ptsmc_ros`` / ``sim_robot_node`` packages
-replace the working tree's (before/after comparisons of the nodes in one benchmark run).
+Processes get ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, the nodes' Fast DDS profile and a
+private ``ROS_DOMAIN_ID`` (from this process's pid, 101..200: above the ids the tests claim), and
+are stopped (SIGINT to their process group, then SIGKILL) in ``finally``. The nodes run as users
+run them: their console scripts on ``params/example4.yaml``.
 """
 from __future__ import annotations
 
@@ -23,24 +12,29 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from contextlib import contextmanager
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 BIN = os.path.dirname(sys.executable)
 PARAMS = os.path.join(ROOT, "params", "example4.yaml")
-EXECUTORS = ("single", "spin", "events")
 
 
 def domain_id() -> int:
-    return os.getpid() % 102
+    return 101 + os.getpid() % 100
 
 
 def ros_env() -> dict[str, str]:
+    """The environment of every process here: a private domain, LOCALHOST, and the nodes' Fast DDS
+    transport profile (shared memory + loopback UDP), so that the floors use the nodes' transports."""
+    from ptsmc_ros.runtime import isolation
+
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["ROS_DOMAIN_ID"] = str(domain_id())
     env.setdefault("PYTHONUNBUFFERED", "1")
+    isolation.apply(env)
     return env
 
 
@@ -49,11 +43,28 @@ def use_private_domain() -> None:
     os.environ.update({k: v for k, v in ros_env().items() if k.startswith("ROS_")})
 
 
+def cpu_seconds(pid: int) -> float:
+    """On-CPU time of every thread of ``pid`` so far, from ``/proc/PID/task/*/schedstat``
+    (nanoseconds; exact, unlike ``stat``'s utime/stime, sampled at the tick on this kernel).
+    Threads that already ended are not counted; 0.0 once the process is gone."""
+    total = 0
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return 0.0
+    for tid in tasks:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/schedstat") as fh:
+                total += int(fh.read().split()[0])
+        except OSError:
+            pass
+    return total * 1e-9
+
+
 @contextmanager
-def processes(commands: list[list[str]], log_dir: str | None = None):
-    """Start ``commands`` (own process groups, private domain); kill them all afterwards."""
-    procs = []
-    logs = []
+def processes(commands: list[list[str]], log_dir: str | None = None) -> Iterator[list[subprocess.Popen]]:
+    """Start ``commands`` (own process groups, private domain); stop them all afterwards."""
+    procs, logs = [], []
     try:
         for i, cmd in enumerate(commands):
             out = subprocess.DEVNULL
@@ -85,89 +96,27 @@ def processes(commands: list[list[str]], log_dir: str | None = None):
             f.close()
 
 
-def node_command(which: str, executor: str, extra: list[str], code: str | None = None) -> list[str]:
-    """The command line of the sim or controller node with ``executor``: the console script
-    for "events" (what users run), this module's runner otherwise or with ``code``."""
-    if executor == "events" and code is None:
-        script = "sim_robot_node" if which == "sim" else "ptsmc_controller"
-        return [os.path.join(BIN, script), "--ros-args", "--params-file", PARAMS, *extra]
-    return [sys.executable, os.path.abspath(__file__), "run", which, executor,
-            *(["--code", os.path.abspath(code)] if code else []), "--ros-args", "--params-file", PARAMS, *extra]
+def node_command(which: str, extra: list[str] = (), code: str | None = None) -> list[str]:
+    """``sim_robot_node`` / ``ptsmc_controller`` on params/example4.yaml with ``-p`` overrides;
+    ``code``: the same node from another tree (e.g. a worktree of an older commit: before/after)."""
+    ros_args = ["--ros-args", "--params-file", PARAMS, *(a for o in extra for a in ("-p", o))]
+    if code is not None:
+        module = "sim_robot_node.node" if which == "sim" else "ptsmc_ros.controller.node"
+        return [sys.executable, "-c", f"import sys; sys.path.insert(0, {os.path.abspath(code)!r}); "
+                f"from {module} import main; main()", *ros_args]
+    script = "sim_robot_node" if which == "sim" else "ptsmc_controller"
+    return [os.path.join(BIN, script), *ros_args]
 
 
-def make_executor(kind: str):
-    import rclpy.executors
-
-    if kind == "events":
-        from rclpy.experimental import EventsExecutor
-
-        return EventsExecutor()
-    return rclpy.executors.SingleThreadedExecutor()
+#: A CPU-bound process beside the loop (``--hog``): what a build or a planner does to it.
+HOG = [sys.executable, "-c", "while True: pass"]
 
 
-def spin(executor, kind: str) -> None:
-    """The executor loop of ``kind``. "single" is ``run_node``'s loop (``spin_once`` with a 0.1 s
-    timeout, so that a stop flag is checked); the EventsExecutor runs in the same loop: its
-    ``spin()`` in rclpy 7.1.6 (Jazzy) never runs a Python callback (measured: a 10 ms timer
-    never fires, a subscription never receives, and ``rclpy.shutdown()`` does not end it)."""
-    import rclpy
-
-    if kind == "spin":
-        executor.spin()
-    else:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-
-
-def _node_module(which: str):
-    if which == "sim":
-        import sim_robot_node.node as module
-    else:
-        import ptsmc_ros.controller.node as module
-    return module
-
-
-def _run_node(which: str, executor_kind: str, args: list[str]) -> None:
-    """"single"/"events": the node's own ``main`` with that executor. "spin": as ``run_node``
-    but with ``SingleThreadedExecutor.spin()``; SIGINT/SIGTERM set a flag that a watcher thread
-    turns into a shutdown (rclpy's own handler shuts the context down under a running callback)."""
-    import threading
-
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.signals import SignalHandlerOptions
-
-    module = _node_module(which)
-    if executor_kind in ("single", "events"):  # the console script's own loop, with that executor
-        os.environ["PTSMC_EXECUTOR"] = executor_kind  # ptsmc_ros.runtime.process.EXECUTOR_ENV
-        module.main(args)
+@contextmanager
+def hog(on: bool = True) -> Iterator[None]:
+    """One CPU-bound process for the duration (nothing when ``on`` is false)."""
+    if not on:
+        yield
         return
-    cls = module.SimRobot if which == "sim" else module.PTSMCControllerNode
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = cls()
-    executor = make_executor(executor_kind)
-    executor.add_node(node)
-    try:
-        threading.Thread(target=lambda: (stop.wait(), rclpy.try_shutdown()), daemon=True).start()
-        executor.spin()
-    except ExternalShutdownException:
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
-if __name__ == "__main__":
-    if len(sys.argv) >= 4 and sys.argv[1] == "run":
-        argv = sys.argv[4:]
-        code = ROOT
-        if argv[:1] == ["--code"]:
-            code, argv = argv[1], argv[2:]
-        sys.path.insert(0, code)
-        _run_node(sys.argv[2], sys.argv[3], argv)
-    else:
-        raise SystemExit(__doc__)
+    with processes([HOG]):
+        yield

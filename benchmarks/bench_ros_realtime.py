@@ -1,131 +1,122 @@
-"""Benchmark 5: ROS realtime mode at 1 kHz - command latency and late cycles.
+"""Benchmark 5: ROS realtime mode at 1 kHz - command latency and late cycles, quiet and loaded.
 
 ``sim_robot_node`` (``mode:=realtime``, real_time_factor 1, dt_control 1e-3 s) and
-``ptsmc_controller`` on ``params/example4.yaml``; an observer in this process records the
-receipt times of ``/joint_states`` and of the controller's ``~/command`` monitor (published
-right after ``/effort_controller/commands``, stamped with the state's stamp, so each command is
-paired with its state exactly).
+``ptsmc_controller`` on ``params/example4.yaml``, as users run them. The figures are the sim's
+own loop-timing diagnostics (no observer on the 1 kHz topics, which would load the machine):
 
-* latency = the command's reception time - the state's publication time, both from the
-  middleware's MessageInfo (``received_timestamp`` of the ``~/command`` monitor at the
-  observer, ``source_timestamp`` of the state; one system clock), so the observer's own
-  processing delays do not count;
-* a cycle is late when its command was received after the next state was published (the sim
-  stepped on with the previous command), or never (the controller skipped the state).
+* command latency: from the sim's (latest) publication of a state to the arrival of the
+  stamped command that answers it, p50 / p99 / max over each 1 s window;
+* late cycles: steps taken on a stale command (the answer to the latest state had not arrived);
+* CPU per cycle of each node process (all threads).
 
-The comparison (ratio) is p99 against the 1 ms control period.
+Three set-ups, alternated in one run: ``quiet``; ``hog`` (one CPU-bound process beside the
+loop); ``hog+sched`` (the same, both nodes with ``thread_priority:=80`` (SCHED_FIFO) and
+``cpu_affinity:=[1]``). The comparison (ratio) is the quiet p99 against the 1 ms period.
 
-``--code DIR`` runs the nodes with DIR's ``ptsmc_ros`` / ``sim_robot_node`` packages (a copy of an
-older tree, see ``_ros.py``) instead of the working tree's.
-
-    python benchmarks/bench_ros_realtime.py [--seconds 8] [--warmup 2] [--code DIR]
+    python benchmarks/bench_ros_realtime.py [--seconds 8] [--warmup 2] [--rounds 1]
 """
 from __future__ import annotations
 
 import argparse
 import os
 import sys
-import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from _common import emit, log, quantile, summary
-from _ros import node_command, processes, use_private_domain
+from _common import emit, log, median, summary
+from _ros import cpu_seconds, hog, node_command, processes, use_private_domain
 
 DT = 1e-3
+REALTIME = ["mode:=realtime", "real_time_factor:=1.0"]
+SCHED = ["thread_priority:=80", "cpu_affinity:=[1]"]
+SETUPS = {"quiet": (False, []), "hog": (True, []), "hog+sched": (True, SCHED)}
 
 
-def observe(seconds: float, warmup: float, startup_timeout: float = 60.0):
+def windows(seconds: float, warmup: float, pids: tuple[int, ...], startup_timeout: float = 60.0) -> list[dict]:
+    """The sim's /diagnostics windows after ``warmup`` s of running, each with the CPU seconds of ``pids``."""
+    import time
+
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import JointState
 
     use_private_domain()
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
-    states: dict[int, float] = {}
-    commands: dict[int, float] = {}
-    rates: list[float] = []
+    out: list[dict] = []
     try:
         node = rclpy.create_node("bench_realtime_observer", context=ctx)
-        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
-        def stamp_ns(msg) -> int:
-            return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-
-        def on_state(msg, info) -> None:  # publication time of the state
-            states.setdefault(stamp_ns(msg), info["source_timestamp"] * 1e-9)
-
-        def on_command(msg, info) -> None:  # reception time of the command monitor
-            commands.setdefault(stamp_ns(msg), info["received_timestamp"] * 1e-9)
-
-        node.create_subscription(JointState, "/joint_states", on_state, qos)
-        node.create_subscription(JointState, "/ptsmc_controller/command", on_command, qos)
-        from diagnostic_msgs.msg import DiagnosticArray
-
-        def on_diag(msg) -> None:
+        def on_diag(msg: DiagnosticArray) -> None:
             for status in msg.status:
-                for kv in status.values:
-                    if kv.key == "update rate [1/s wall]" and commands:
-                        rates.append(float(kv.value))
+                if status.name.startswith("sim_robot"):
+                    values = {kv.key: kv.value for kv in status.values}
+                    if values.get("command latency p50 [ms]") not in (None, "", "nan"):
+                        out.append({**values, "_wall": time.monotonic(), "_cpu": [cpu_seconds(p) for p in pids]})
 
         node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         t0 = time.monotonic()
-        first = None
         while time.monotonic() - t0 < startup_timeout + warmup + seconds:
-            ex.spin_once(timeout_sec=0.05)
-            if first is None and commands:
-                first = time.monotonic()
-            if first is not None and time.monotonic() - first >= warmup + seconds:
+            ex.spin_once(timeout_sec=0.1)
+            if out and out[-1]["_wall"] - out[0]["_wall"] >= warmup + seconds:
                 break
         ex.shutdown()
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
-    return states, commands, rates
+    return [w for w in out if w["_wall"] - out[0]["_wall"] >= warmup] if out else []
 
 
-def analyse(states: dict[int, float], commands: dict[int, float], warmup: float) -> dict:
-    if not commands:
-        raise RuntimeError(f"no command observed ({len(states)} states)")
-    t_first = min(commands)  # stamps (ns) from the first answered state on
-    start = t_first + round(warmup * 1e9)
-    stamps = sorted(s for s in states if s >= start)
-    if len(stamps) < 10:
-        raise RuntimeError(f"too few states after the warm-up ({len(stamps)})")
-    lat, late, missing = [], 0, 0
-    for s, s_next in zip(stamps[:-1], stamps[1:]):
-        rx = commands.get(s)
-        if rx is None:
-            missing += 1
-            late += 1
-            continue
-        lat.append(rx - states[s])
-        if rx > states[s_next]:
-            late += 1
-    n = len(stamps) - 1
-    return {"cycles": n, "p50_ms": quantile(lat, 0.5) * 1e3, "p99_ms": quantile(lat, 0.99) * 1e3,
-            "max_ms": max(lat) * 1e3 if lat else float("nan"), "late_share": late / n, "missing": missing,
-            "states_per_wall_s": n / (states[stamps[-2]] - states[stamps[0]]) if n > 1 else float("nan")}
+def realtime(seconds: float, warmup: float, loaded: bool, sched: list[str], log_dir: str | None = None) -> dict:
+    with hog(loaded), processes([node_command("sim", REALTIME + sched), node_command("controller", sched)],
+                                log_dir) as procs:
+        ws = windows(seconds, warmup, tuple(p.pid for p in procs))
+    if len(ws) < 2:
+        raise RuntimeError(f"too few diagnostics windows ({len(ws)}): the loop did not run")
+    ws = ws[1:]  # complete windows only (the first one's CPU baseline comes from its predecessor)
+    cycles = sum(int(w["cycles in window"]) for w in ws)
+    late = sum(int(w["overruns in window"]) for w in ws)
+    steps = float(ws[-1]["t"]) - float(ws[0]["t"])
+    cpu = {name: (b - a) / (steps / DT) * 1e6
+           for name, a, b in zip(("sim", "controller"), ws[0]["_cpu"], ws[-1]["_cpu"])}
+    return {"windows": len(ws), "cycles": cycles, "late_share": late / cycles,
+            "p50_ms": median([float(w["command latency p50 [ms]"]) for w in ws]),
+            "p99_median_ms": median([float(w["command latency p99 [ms]"]) for w in ws]),
+            "p99_worst_ms": max(float(w["command latency p99 [ms]"]) for w in ws),
+            "max_ms": max(float(w["command latency max [ms]"]) for w in ws), "cpu_us_per_cycle": cpu}
 
 
-def run(seconds: float = 8.0, warmup: float = 2.0, log_dir: str | None = None, code: str | None = None) -> dict:
-    extra = ["-p", "mode:=realtime", "-p", "real_time_factor:=1.0"]
-    cmds = [node_command("sim", "single", extra, code), node_command("controller", "single", [], code)]
-    with processes(cmds, log_dir):
-        states, commands, rates = observe(seconds, warmup)
-    res = analyse(states, commands, warmup)
-    res["controller_updates_per_wall_s"] = rates
-    log(f"ros realtime: {res}")
-    res["name"] = "ros_realtime"
+def run(seconds: float = 8.0, warmup: float = 2.0, rounds: int = 1, log_dir: str | None = None,
+        setups: tuple[str, ...] = tuple(SETUPS)) -> dict:
+    results: dict[str, list[dict]] = {name: [] for name in setups}
+    for r in range(rounds):
+        for name in (setups if r % 2 == 0 else setups[::-1]):
+            loaded, sched = SETUPS[name]
+            try:
+                results[name].append(realtime(seconds, warmup, loaded, sched, log_dir))
+            except RuntimeError as exc:
+                log(f"  {name} failed: {exc}")
+                continue
+            log(f"ros realtime {name}, round {r + 1}: {results[name][-1]}")
+    keys = ("late_share", "p50_ms", "p99_median_ms", "p99_worst_ms", "max_ms")
+    agg = {name: {key: median([x[key] for x in v]) for key in keys} for name, v in results.items() if v}
+    for name, v in results.items():
+        if v:
+            agg[name]["cpu_us_per_cycle"] = {side: median([x["cpu_us_per_cycle"][side] for x in v])
+                                             for side in ("sim", "controller")}
+    if "quiet" not in agg:
+        raise RuntimeError("no quiet realtime result")
+    q = agg["quiet"]
+    others = "; ".join(f"{name}: p99 {a['p99_median_ms']:.3g} ms, late {100 * a['late_share']:.2f} %"
+                       for name, a in agg.items() if name != "quiet")
+    res = {"name": "ros_realtime", "rounds": rounds, "runs": results, "setups": agg}
     res["line"] = summary(
-        "ros_realtime", res["p50_ms"], "ms p50 latency", res["p99_ms"] / (DT * 1e3),
-        f"the 1 ms control period (p99 {res['p99_ms']:.3g} ms; ratio = p99 / period)",
-        f"late cycles {100 * res['late_share']:.2f} % of {res['cycles']} (missing {res['missing']})",
-    )
+        "ros_realtime", q["p99_median_ms"], "ms p99 command latency", q["p99_median_ms"] / (DT * 1e3),
+        "the 1 ms control period (quiet machine; median over 1 s windows of each window's p99)",
+        f"quiet: p50 {q['p50_ms']:.3g} ms, late {100 * q['late_share']:.2f} %, CPU per cycle sim "
+        f"{q['cpu_us_per_cycle']['sim']:.0f} us, controller {q['cpu_us_per_cycle']['controller']:.0f} us; {others}")
     return res
 
 
@@ -133,10 +124,11 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=8.0)
     ap.add_argument("--warmup", type=float, default=2.0)
+    ap.add_argument("--rounds", type=int, default=1)
+    ap.add_argument("--setups", nargs="+", choices=list(SETUPS), default=list(SETUPS))
     ap.add_argument("--log-dir", default=None)
-    ap.add_argument("--code", default=None, help="a tree whose ptsmc_ros / sim_robot_node to run")
     a = ap.parse_args(argv)
-    emit(run(a.seconds, a.warmup, a.log_dir, a.code))
+    emit(run(a.seconds, a.warmup, a.rounds, a.log_dir, tuple(a.setups)))
 
 
 if __name__ == "__main__":

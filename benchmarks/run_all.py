@@ -1,4 +1,4 @@
-"""Run the six benchmarks; stdout: one ``bench NAME: VALUE UNIT; ratio R vs COMPARISON`` line
+"""Run the benchmarks; stdout: one ``bench NAME: VALUE UNIT; ratio R vs COMPARISON`` line
 each, nothing else. Details go to stderr and to a JSON file (default ``out/bench/bench.json``).
 
     python benchmarks/run_all.py [--quick] [--json PATH] [--only NAME ...]
@@ -27,7 +27,7 @@ import bench_tune
 from _common import ROOT, log, machine
 
 UNITS = {"controller_update": "us", "closed_loop_rtf": "sim s/wall s", "montecarlo": "runs/s",
-         "ros_lockstep": "sim s/wall s", "ros_realtime": "ms p50 latency", "cli_node_list_warm": "s",
+         "ros_lockstep": "sim s/wall s", "ros_realtime": "ms p99 command latency", "cli_node_list_warm": "s",
          "tune_example3": "s wall"}
 
 
@@ -39,8 +39,9 @@ def benchmarks(quick: bool):
         "montecarlo": lambda: bench_montecarlo.run(n=40 if quick else 200, n_serial=10 if quick else 40,
                                                    t_end=0.5 if quick else 1.0, n_dask=10 if quick else 40),
         "ros_lockstep": lambda: bench_ros_lockstep.run(seconds=3.0 if quick else 6.0,
-                                                       round_trips=1000 if quick else 3000),
-        "ros_realtime": lambda: bench_ros_realtime.run(seconds=3.0 if quick else 8.0, warmup=1.0 if quick else 2.0),
+                                                       round_trips=1000 if quick else 3000, rounds=1 if quick else 3),
+        "ros_realtime": lambda: bench_ros_realtime.run(seconds=3.0 if quick else 8.0, warmup=1.0 if quick else 2.0,
+                                                       rounds=1 if quick else 2),
         "cli_node_list_warm": lambda: bench_cli.run(rounds=2 if quick else 5),
         "tune_example3": lambda: bench_tune.run(rounds=1 if quick else 2),
     }

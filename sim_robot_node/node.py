@@ -52,7 +52,7 @@ from ptsmc_core.sim.plant import PlantDiverged
 from ptsmc_ros.runtime.cdr import ClockBuilder, JointStateBuilder
 from ptsmc_ros.runtime.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, Status, fmt_stamp
 from ptsmc_ros.runtime.hotloop import HotLoop
-from ptsmc_ros.runtime.loop_stats import LoopStats
+from ptsmc_ros.runtime.loop_stats import LatencyStats, LoopStats
 from ptsmc_ros.runtime.outputs import Output
 from ptsmc_ros.runtime.parameters import SchemaParameters
 from ptsmc_ros.runtime.process import run_node
@@ -110,6 +110,8 @@ class SimRobot(Node):
         self._diverged: str | None = None
         self._unmatched_reported = 0
         self.loop_stats = LoopStats(v["diagnostics_window"])
+        self.latency = LatencyStats(v["diagnostics_window"])
+        self._answered_ns = None  # the last state whose command latency was recorded
         self._next_watch = 0.0
         self._next_step = math.inf  # realtime: the wall time of the next step
         self._rtf = v["real_time_factor"]
@@ -149,7 +151,7 @@ class SimRobot(Node):
             self._base = self.config.disturbance(v)
             self._sync_disturbance()
             self.stepper.effort_limit = self.config.effort_limit(v)
-            self.loop_stats.window = v["diagnostics_window"]
+            self.loop_stats.window = self.latency.window = v["diagnostics_window"]
 
     def _sync_disturbance(self) -> None:
         """The stepper integrates the parameter's disturbance itself while no run-time effort is
@@ -196,6 +198,10 @@ class SimRobot(Node):
             if self._diverged:
                 continue
             self._counts["commands_received"] += 1
+            if command.stamp_ns == self._published_ns and command.stamp_ns != self._answered_ns:
+                now = time.monotonic()  # the first answer to the latest state (from its latest sending)
+                self.latency.record(now, now - self._published_at)
+                self._answered_ns = command.stamp_ns
             if not self.lockstep:
                 self._latest, self._latest_at = command, time.monotonic()
             elif self.gate.accept(command):
@@ -377,6 +383,7 @@ class SimRobot(Node):
             self._finished_logged = False
             self.gate.clear()
             self._pending = None
+            self._answered_ns = None
             if self._diverged:  # the pause came from the divergence; its command must not be held
                 self._diverged = None
                 self.paused = False
@@ -447,6 +454,7 @@ class SimRobot(Node):
             "stamped command publishers": stamped,
             "plain command publishers": plain,
             **loop.values(),
+            **self.latency.values(now),
             "commands_dropped": self._dropped,
             **self._counts,
             **self.gate.counts,

@@ -28,7 +28,7 @@ def joint_state(draw) -> JointState:
         names = [n for n in names if n != "joint2"]  # a missing joint
     n = len(names)
     m = JointState(name=names)
-    m.header.stamp.sec, m.header.stamp.nanosec = draw(st.integers(0, 10**6)), draw(st.integers(0, 999_999_999))
+    m.header.stamp.sec, m.header.stamp.nanosec = draw(st.integers(-2, 10**6)), draw(st.integers(0, 999_999_999))
     m.position = draw(st.lists(value, min_size=n, max_size=n)) if draw(st.integers(0, 9)) else [0.0] * (n + 1)
     m.velocity = draw(st.lists(value, min_size=n, max_size=n)) if draw(st.integers(0, 9)) else []
     m.effort = draw(st.sampled_from([[], [0.0] * n, [0.0]]))
@@ -66,6 +66,9 @@ def test_refusals_name_the_reason() -> None:
     m = JointState(name=list(JOINTS), position=[0.0, float("nan")], velocity=[0.0, 0.0])
     assert state.from_message(m) == "non-finite position or velocity"
     assert state.from_bytes(b"\x00\x01\x00\x00\x01").startswith("malformed message (")
+    m = JointState(name=list(JOINTS), position=[0.0, 0.0], velocity=[0.0, 0.0])
+    m.header.stamp.sec = -5  # a time before the epoch: the law's elapsed time would be negative
+    assert state.from_message(m) == state.from_bytes(serialize_message(m)) == "negative stamp (-5 s)"
 
 
 def test_the_name_layouts_remembered_are_bounded() -> None:

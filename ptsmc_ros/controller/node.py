@@ -324,6 +324,7 @@ class PTSMCControllerNode(Node):
         loop = self.loop_stats.summary(now)
         v = self.params.values
         publishers = self.state_sub.publisher_count()
+        late = f"late: {loop.overruns} of {loop.cycles + loop.overruns} states skipped in the last window"
         if self._last is None:
             level, message = WARN, "no joint state received yet"
         elif self._stale:
@@ -333,13 +334,13 @@ class PTSMCControllerNode(Node):
             level, message = ERROR, (f"{len(self._jumps)} time jumps in the last second: conflicting joint states "
                                      f"({publishers} publishers on {STATE_TOPIC}); {v['stale_output']} output sent")
         elif loop.overrun_share > v["overrun_error"]:
-            level, message = ERROR, f"late: {loop.overruns} of {loop.cycles + loop.overruns} states skipped in the last window"
+            level, message = ERROR, late
         elif loop.clamp_share > v["clamp_warn"]:
             level, message = WARN, (f"saturated: {loop.clamp_share:.0%} of the commands clamped at the effort limit; "
                                     "the predefined-time bound does not hold while saturated (ptsmc tune chooses "
                                     "Tc1, Tc2 the actuators can afford)")
         elif loop.overrun_share > v["overrun_warn"]:
-            level, message = WARN, f"late: {loop.overruns} of {loop.cycles + loop.overruns} states skipped in the last window"
+            level, message = WARN, late
         elif publishers > 1:
             level, message = WARN, f"{publishers} publishers on {STATE_TOPIC}: states may come from another source"
         elif self.controller.last is not None and self.controller.last.saturated:

@@ -2,7 +2,7 @@
 
 Mapped by joint name (extra joints ignored); refused, with the reason, when a controlled joint is
 missing or named twice, when position/velocity/effort are not one per name (an empty velocity
-included), or when a controlled position or velocity is not finite. The bytes path
+included), when a controlled position or velocity is not finite, or when the stamp is negative. The bytes path
 (:meth:`StateInput.from_bytes`, the node's) and the message path (:meth:`StateInput.from_message`,
 rclpy's deserialized message) apply the same checks and give bit-identical states. The name
 layouts seen last are cached (at most ``LAYOUTS``, so that a stream of messages with changing names
@@ -72,6 +72,8 @@ class StateInput:
         return found
 
     def _state(self, sec: int, nanosec: int, names: tuple[str, ...], position, velocity, effort) -> State | str:
+        if sec < 0:
+            return f"negative stamp ({sec} s)"
         idx = self._indices(names)
         if isinstance(idx, str):
             return idx

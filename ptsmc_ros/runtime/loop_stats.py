@@ -104,3 +104,29 @@ class LoopStats:
         return LoopSummary(n, self.window, float(p50), float(p99), float(pmax),
                            float(np.percentile(compute, 50)), float(np.percentile(compute, 99)),
                            int(self._overrun[recent].sum()), int(self._clamped[recent].sum()), self.skipping)
+
+
+class LatencyStats:
+    """The command latency of the sim: from a state's first publication to the arrival of the
+    command that answers it, over the last ``window`` seconds (a ring buffer, as :class:`LoopStats`)."""
+
+    def __init__(self, window: float = 1.0, capacity: int = CAPACITY) -> None:
+        self.window = float(window)
+        self._wall = np.full(capacity, -np.inf)
+        self._latency = np.zeros(capacity)
+        self._i = 0
+
+    def record(self, arrived: float, latency: float) -> None:
+        i = self._i
+        self._wall[i] = arrived
+        self._latency[i] = latency
+        self._i = (i + 1) % self._wall.size
+
+    def values(self, now: float | None = None) -> dict[str, float | int]:
+        """The /diagnostics keys (in ms; NaN with no answered state in the window)."""
+        now = time.monotonic() if now is None else now
+        latency = self._latency[self._wall > now - self.window]
+        p50, p99, pmax = (np.percentile(latency, 50), np.percentile(latency, 99), latency.max()) \
+            if latency.size else (np.nan, np.nan, np.nan)
+        return {"command latency p50 [ms]": 1e3 * float(p50), "command latency p99 [ms]": 1e3 * float(p99),
+                "command latency max [ms]": 1e3 * float(pmax)}

@@ -3,7 +3,7 @@
 :func:`run_node` is the body of ``ptsmc_controller`` and ``sim_robot_node``: it checks the
 ``--params-file`` files before rcl does (one clear line instead of rcl's error, or of a file rcl
 silently ignores), initialises rclpy, builds the node (a :class:`ConfigError` becomes one line on
-stderr and status 2), spins it on the EventsExecutor until SIGINT/SIGTERM, reports what it
+stderr and status 2), runs its loop (:class:`~ptsmc_ros.runtime.hotloop.HotLoop`) until SIGINT/SIGTERM, reports what it
 published and shuts down in order (status 0, well within 2 s of the signal).
 """
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Any, NoReturn
 import rclpy
 import yaml
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.logging import LoggingSeverity, get_logger_level, set_logger_level
 from rclpy.node import Node
@@ -181,22 +181,6 @@ def _report_publishes(node: Node) -> None:
             os.replace(tmp, path)
         except OSError as exc:
             print(f"{node.get_name()}: cannot write {path}: {exc.strerror}", file=sys.stderr)
-
-
-#: ``single`` selects rclpy's SingleThreadedExecutor instead of the default EventsExecutor.
-EXECUTOR_ENV = "PTSMC_EXECUTOR"
-
-
-def make_executor(context: rclpy.Context | None = None):
-    """The nodes' executor: rclpy's EventsExecutor (~35-40 % less CPU per lockstep cycle
-    than the SingleThreadedExecutor, which rebuilds its wait set at every wake-up), driven by
-    ``spin_once`` (its ``spin()`` never runs a Python callback in rclpy 7.1.6);
-    ``$PTSMC_EXECUTOR=single`` falls back to the SingleThreadedExecutor."""
-    if os.environ.get(EXECUTOR_ENV, "events") == "single":
-        return SingleThreadedExecutor(context=context)
-    from rclpy.experimental import EventsExecutor
-
-    return EventsExecutor(context=context)
 
 
 def run_node(node_name: str, make_node: Callable[[], Node], args: list[str] | None = None,
