@@ -212,8 +212,8 @@ def test_copy_and_with_effort_limit_are_independent(two_link):
 
 def test_robot_model_rejects_non_one_dof_joints():
     model = pin.Model()
-    model.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "continuous")
-    with pytest.raises(ValueError, match="nq == nv"):
+    model.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
+    with pytest.raises(ValueError, match="one-DOF revolute, continuous or prismatic joints"):
         RobotModel(model, "bad")
     floating = pin.Model()
     floating.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root_joint")
@@ -319,9 +319,32 @@ def test_urdf_errors():
     with pytest.raises(ValueError, match="inertia_scale"):
         from_urdf(TINY_URDF, inertia_scale=-1.0)
     continuous = TINY_URDF.replace('name="wrist" type="revolute"', 'name="wrist" type="continuous"')
-    with pytest.raises(ValueError, match="wrist"):
-        from_urdf(continuous)
+    robot = from_urdf(continuous)  # configured by its angle (nq = 4, nv = 3)
+    assert (robot.nq, robot.nv, robot.home.tolist(), robot.continuous.tolist()) == (4, 3, [0.0] * 3,
+                                                                                      [False, False, True])
+    assert robot.position_limits[1].tolist() == [2.0, 2.0, np.inf]
     assert from_urdf(continuous, joints=["shoulder", "elbow"]).nv == 2
+
+
+def test_malformed_position_limits_are_refused_in_one_line(capfd):
+    swapped = TINY_URDF.replace('velocity="3" lower="-2" upper="2"/>\n  </joint>\n  <joint name="elbow"',
+                                'velocity="3" lower="2" upper="-2"/>\n  </joint>\n  <joint name="elbow"')
+    assert swapped != TINY_URDF
+    with pytest.raises(ValueError, match=r"^tiny: joint 'shoulder' has the position limits \[2, -2\]: a limit must be "
+                                         r"a number and lower <= upper$"):
+        from_urdf(swapped)
+    nan = TINY_URDF.replace('lower="-2" upper="2"/>\n  </joint>\n  <joint name="elbow"',
+                            'lower="nan" upper="2"/>\n  </joint>\n  <joint name="elbow"')
+    capfd.readouterr()
+    with pytest.raises(ValueError) as info:
+        from_urdf(nan)
+    assert str(info.value) == ("The XML stream does not contain a valid URDF model. (joint [shoulder]: lower value "
+                               "(nan) is not a valid float)")
+    assert capfd.readouterr() == ("", "")  # the parser's own lines went into the message
+    model = build_two_link().model
+    model.lowerPositionLimit = np.array([0.0, float("nan")])
+    with pytest.raises(ValueError, match="joint 'joint2' has the position limits \\[nan, "):
+        RobotModel(model, "two_link")
 
 
 # --- registry -----------------------------------------------------------------------------------

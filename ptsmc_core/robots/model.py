@@ -2,7 +2,8 @@
 
 The manipulator dynamics are ``M(q) ddq + C(q, dq) dq + G(q) = tau``. Pinocchio computes every
 term (including ``model.armature`` on the diagonal of M); this class only fixes the conventions:
-float arrays of shape (nv,) / (nv, nv), a symmetric M, and limits where ``np.inf`` = unlimited.
+float arrays of shape (nv,) / (nv, nv), a symmetric M, limits where ``np.inf`` = unlimited, and
+joint coordinates (one angle per continuous joint, :mod:`.coordinates`) for every ``q``.
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ from functools import partial
 
 import numpy as np
 import pinocchio as pin
+
+from .coordinates import JointCoordinates, is_continuous
 
 _PIN_UNLIMITED = np.finfo(float).max
 
@@ -38,13 +41,22 @@ def _check_one_dof_joints(model: pin.Model, name: str) -> None:
     bad = [
         f"{model.names[j]!r} ({model.joints[j].shortname()}, nq={model.nqs[j]}, nv={model.nvs[j]})"
         for j in range(1, model.njoints)
-        if model.nqs[j] != 1 or model.nvs[j] != 1
+        if model.nvs[j] != 1 or (model.nqs[j] != 1 and not is_continuous(model.joints[j]))
     ]
     if bad:
         raise ValueError(
-            f"{name}: RobotModel needs nq == nv with one-DOF revolute/prismatic joints on a fixed base, "
+            f"{name}: RobotModel needs one-DOF revolute, continuous or prismatic joints on a fixed base, "
             f"got nq={model.nq}, nv={model.nv}; unsupported joints: {', '.join(bad)}"
         )
+
+
+def _check_position_limits(lower: np.ndarray, upper: np.ndarray, joint_names: Sequence[str], name: str) -> None:
+    """Refuse a NaN bound or lower > upper (lower == upper, e.g. URDF's [0, 0] without <limit>, means unlimited)."""
+    for i, joint in enumerate(joint_names):
+        lo, hi = float(lower[i]), float(upper[i])
+        if np.isnan(lo) or np.isnan(hi) or lo > hi:
+            raise ValueError(f"{name}: joint {joint!r} has the position limits [{lo:g}, {hi:g}]: a limit must be a "
+                             "number and lower <= upper")
 
 
 def add_point_mass_link(
@@ -72,7 +84,8 @@ def add_point_mass_link(
     model.addBodyFrame(link_name, joint_id, pin.SE3.Identity(), joint_frame)
 
 
-def _check_physical(model: pin.Model, name: str, home: np.ndarray, joint_names: Sequence[str]) -> None:
+def _check_physical(model: pin.Model, name: str, home: np.ndarray, joint_names: Sequence[str],
+                    coordinates: JointCoordinates, limits: tuple[np.ndarray, np.ndarray]) -> None:
     """Refuse what no plant can be: non-finite or negative masses, inertias that are not
     positive semi-definite, zero joint axes, negative rotor inertia, or a mass matrix that is not
     positive definite (at the home configuration and at seeded random ones within the limits)."""
@@ -95,15 +108,15 @@ def _check_physical(model: pin.Model, name: str, home: np.ndarray, joint_names: 
     if not np.all(np.isfinite(armature) & (armature >= 0.0)):
         raise ValueError(f"{name}: rotor inertia (armature) {armature.tolist()} must be finite and >= 0")
     data = model.createData()
-    lower, upper = np.asarray(model.lowerPositionLimit, float), np.asarray(model.upperPositionLimit, float)
-    with np.errstate(over="ignore", invalid="ignore"):  # Pinocchio's "unlimited" is +-max double
+    lower, upper = limits
+    with np.errstate(over="ignore", invalid="ignore"):
         bounded = np.isfinite(lower) & np.isfinite(upper) & (lower < upper) & (np.abs(upper - lower) < 1e3)
     rng = np.random.default_rng(0)
     for k in range(5):
         q = home.copy() if k == 0 else np.where(bounded, rng.uniform(np.where(bounded, lower, 0.0),
                                                                      np.where(bounded, upper, 1.0)),
                                                  rng.uniform(-np.pi, np.pi, home.size))
-        M = pin.crba(model, data, q)
+        M = pin.crba(model, data, coordinates.to_pin(q))
         M = np.triu(M) + np.triu(M, 1).T
         try:
             if not np.all(np.isfinite(M)):
@@ -125,7 +138,23 @@ class _BoundPin(partial):
         return _bound, (self.robot, self.pin_name)
 
 
-def _bound(robot: RobotModel, name: str) -> _BoundPin:
+class _BoundInJointCoordinates:
+    """``pin.<name>(model, data, to_pin(q), ...)``: the same in joint coordinates (continuous joints)."""
+
+    def __init__(self, robot: RobotModel, name: str) -> None:
+        self.robot, self.pin_name = robot, name
+        self._fn, self._to_pin = getattr(pin, name), robot.coordinates.to_pin
+
+    def __call__(self, q, *args):
+        return self._fn(self.robot.model, self.robot.data, self._to_pin(q), *args)
+
+    def __reduce__(self):
+        return _bound, (self.robot, self.pin_name)
+
+
+def _bound(robot: RobotModel, name: str) -> _BoundPin | _BoundInJointCoordinates:
+    if not robot.coordinates.identity:
+        return _BoundInJointCoordinates(robot, name)
     fn = _BoundPin(getattr(pin, name), robot.model, robot.data)
     fn.robot, fn.pin_name = robot, name
     return fn
@@ -137,8 +166,10 @@ class RobotModel:
     The wrapper takes ownership of ``model`` (it is not copied; use :meth:`copy` for an independent
     one). ``effort_limit`` overrides the model's limits and is written back into it; limits that
     are 0 / unlimited in the model are reported as ``np.inf``, and so are position ranges with
-    lower >= upper (URDF joints without ``<limit>`` load as [0, 0]). ``joint_names`` defaults to
-    the model's; ``home`` is a nominal start configuration (default: zeros).
+    lower == upper (URDF joints without ``<limit>`` load as [0, 0]) and continuous joints; a NaN
+    bound or lower > upper is refused. ``joint_names`` defaults to the model's; ``home`` is a
+    nominal start configuration in joint coordinates (default: zeros). Every ``q`` argument is in
+    joint coordinates (nv values; a continuous joint's angle, see :mod:`.coordinates`).
     """
 
     def __init__(
@@ -154,6 +185,7 @@ class RobotModel:
         nv = model.nv
         self.model = model
         self.data = model.createData()
+        self.coordinates = JointCoordinates(model)
         self.name = name
         self.label = label if label is not None else name
         names = list(model.names)[1:] if joint_names is None else [str(n) for n in joint_names]
@@ -170,8 +202,9 @@ class RobotModel:
             model.lowerEffortLimit = -np.minimum(limits, _PIN_UNLIMITED)
         self._effort_limit = _read_only(_unlimited_as_inf(model.effortLimit))
         self._velocity_limit = _read_only(_unlimited_as_inf(model.velocityLimit))
-        lower, upper = _vec(model.lowerPositionLimit), _vec(model.upperPositionLimit)
-        unset = ~(lower < upper)
+        lower, upper = self.coordinates.position_limits(model)
+        _check_position_limits(lower, upper, names, name)
+        unset = lower == upper
         self._position_limits = (
             _read_only(np.where(unset | (lower <= -_PIN_UNLIMITED), -np.inf, lower)),
             _read_only(np.where(unset | (upper >= _PIN_UNLIMITED), np.inf, upper)),
@@ -181,11 +214,31 @@ class RobotModel:
             raise ValueError(f"{name}: home must have {nv} values, got {home!r}")
         self._home = _read_only(home_q)
         self._lower = np.tril_indices(nv, -1)
-        _check_physical(model, name, home_q, names)
+        _check_physical(model, name, home_q, names, self.coordinates, self._position_limits)
 
     @property
     def nq(self) -> int:
+        """Pinocchio's configuration size (nv + one per continuous joint); ``q`` arguments have nv values."""
         return self.model.nq
+
+    def pin_configuration(self, q: ArrayLike) -> np.ndarray:
+        """The Pinocchio configuration (nq values) of joint coordinates ``q``."""
+        return self.coordinates.to_pin(_vec(q))
+
+    @property
+    def continuous(self) -> np.ndarray:
+        """Per joint: a continuous joint (its position is an unwrapped angle)."""
+        return self.coordinates.continuous.copy()
+
+    @property
+    def damping(self) -> np.ndarray:
+        """Viscous damping per joint from the URDF ``<dynamics damping>`` [N m s/rad or N s/m] (a copy)."""
+        return np.array(self.model.damping, dtype=float)
+
+    @property
+    def friction(self) -> np.ndarray:
+        """Coulomb friction per joint from the URDF ``<dynamics friction>`` [N m or N] (a copy)."""
+        return np.array(self.model.friction, dtype=float)
 
     @property
     def nv(self) -> int:
@@ -227,25 +280,25 @@ class RobotModel:
 
     def mass_matrix(self, q: ArrayLike) -> np.ndarray:
         """Joint-space inertia matrix M(q), symmetric, armature included."""
-        M = pin.crba(self.model, self.data, _vec(q))
+        M = pin.crba(self.model, self.data, self.coordinates.to_pin(_vec(q)))
         M[self._lower] = M.T[self._lower]
         return M
 
     def nonlinear_effects(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
         """C(q, dq) dq + G(q)."""
-        return pin.nonLinearEffects(self.model, self.data, _vec(q), _vec(dq))
+        return pin.nonLinearEffects(self.model, self.data, self.coordinates.to_pin(_vec(q)), _vec(dq))
 
     def gravity(self, q: ArrayLike) -> np.ndarray:
         """Generalized gravity G(q)."""
-        return pin.computeGeneralizedGravity(self.model, self.data, _vec(q))
+        return pin.computeGeneralizedGravity(self.model, self.data, self.coordinates.to_pin(_vec(q)))
 
     def coriolis_matrix(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
         """Coriolis matrix C(q, dq), with dM/dt - 2C skew-symmetric."""
-        return pin.computeCoriolisMatrix(self.model, self.data, _vec(q), _vec(dq))
+        return pin.computeCoriolisMatrix(self.model, self.data, self.coordinates.to_pin(_vec(q)), _vec(dq))
 
     def forward_dynamics(self, q: ArrayLike, dq: ArrayLike, tau: ArrayLike) -> np.ndarray:
         """ddq = M^-1 (tau - C dq - G) by the articulated-body algorithm."""
-        return pin.aba(self.model, self.data, _vec(q), _vec(dq), _vec(tau))
+        return pin.aba(self.model, self.data, self.coordinates.to_pin(_vec(q)), _vec(dq), _vec(tau))
 
     def forward_dynamics_fn(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
         """``fd(q, dq, tau)`` = :meth:`forward_dynamics` without the argument conversion, for
@@ -255,7 +308,7 @@ class RobotModel:
 
     def inverse_dynamics(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> np.ndarray:
         """tau = M ddq + C dq + G by recursive Newton-Euler."""
-        return pin.rnea(self.model, self.data, _vec(q), _vec(dq), _vec(ddq))
+        return pin.rnea(self.model, self.data, self.coordinates.to_pin(_vec(q)), _vec(dq), _vec(ddq))
 
     def inverse_dynamics_fn(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
         """``id(q, dq, ddq)`` = :meth:`inverse_dynamics` without the argument conversion, for

@@ -8,8 +8,11 @@ friction (``model.damping`` / ``model.friction``).
 
 ERD quirks handled here: ``double_pendulum_simple`` declares all its limits as 0, so it gets the
 defaults in :data:`ERD_LIMIT_DEFAULTS` (effort 5 N m, velocity 10 rad/s, position unlimited);
-``panda`` keeps its 7 arm joints by default (the fingers are locked at 0). Floating-base robots
-(e.g. ``so100``) are rejected, and ``ur3`` in ERD 5.0.0 loads the UR5.
+``panda`` keeps its 7 arm joints by default (the fingers are locked at 0); a home angle of a
+limited revolute joint outside its limits is moved by a whole turn into them when it fits (``kinova``'s
+SRDF pose has joint 3 at -pi/2, its range is [0.33, 5.95] rad: the same pose is 3 pi/2). Floating-base
+robots (e.g. ``so100``) are rejected, and ``ur3`` in ERD 5.0.0 loads the UR5. Continuous joints
+(``kinova``) are configured by their angle (:mod:`.coordinates`).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .coordinates import JointCoordinates
 from .model import ArrayLike, RobotModel
 
 ERD_ROBOTS = ("double_pendulum_simple", "ur5", "panda")
@@ -90,7 +94,8 @@ def configure_model(
 ) -> RobotModel:
     """Apply the loading options to ``model`` (modified in place) and wrap it.
 
-    ``home`` is over the full model's joints and is restricted to the kept ones.
+    ``home`` is a Pinocchio configuration of the full model (nq values, default neutral) and is
+    restricted to the kept joints and turned into joint coordinates.
     """
     for j in range(1, model.njoints):
         if model.joints[j].shortname() in _FLOATING_JOINTS:
@@ -98,11 +103,12 @@ def configure_model(
                 f"{name} has a floating base (joint {model.names[j]!r} is {model.joints[j].shortname()}); "
                 "only fixed-base manipulators are supported"
             )
-    home_q = np.zeros(model.nq) if home is None else _vector(home, model.nq, "home", name)
+    home_q = pin.neutral(model) if home is None else _vector(home, model.nq, "home", name)
     _scale_inertias(model, inertia_scale, mass_scale, name)
     if joints is not None:
         keep = _joint_ids(model, joints, name)
-        home_q = np.array([home_q[model.idx_qs[j]] for j in keep])
+        home_q = np.concatenate([home_q[model.idx_qs[j]:model.idx_qs[j] + model.nqs[j]] for j in keep]) if keep \
+            else np.zeros(0)
         locked = [j for j in range(1, model.njoints) if j not in keep]
         if locked:
             model = pin.buildReducedModel(model, locked, pin.neutral(model))
@@ -113,7 +119,7 @@ def configure_model(
         model.armature = rotor
     if effort_limit is not None:
         effort_limit = _vector(effort_limit, model.nv, "effort_limit", name)
-    return RobotModel(model, name, label, effort_limit=effort_limit, home=home_q)
+    return RobotModel(model, name, label, effort_limit=effort_limit, home=JointCoordinates(model).from_pin(home_q))
 
 
 def from_urdf(
@@ -128,13 +134,13 @@ def from_urdf(
 ) -> RobotModel:
     """Load a fixed-base robot from a URDF file path or a URDF XML string (detected by ``<robot``)."""
     if isinstance(source, str) and "<robot" in source:
-        model = pin.buildModelFromXML(source)
+        model = _parse_urdf(pin.buildModelFromXML, source)
         default_name = model.name or "urdf_robot"
     else:
         path = Path(source)
         if not path.is_file():
             raise FileNotFoundError(f"URDF file not found: {path}")
-        model = pin.buildModelFromUrdf(str(path))
+        model = _parse_urdf(pin.buildModelFromUrdf, str(path))
         default_name = model.name or path.stem
     name = name or default_name
     return configure_model(
@@ -147,6 +153,44 @@ def from_urdf(
         inertia_scale=inertia_scale,
         mass_scale=mass_scale,
     )
+
+
+def _parse_urdf(build, source: str) -> pin.Model:
+    """``build(source)`` with the URDF parser's own error lines (urdfdom writes them to file
+    descriptor 2) taken into the ValueError instead of the process's stderr."""
+    import tempfile
+
+    with tempfile.TemporaryFile() as captured:
+        saved = os.dup(2)
+        os.dup2(captured.fileno(), 2)
+        try:
+            return build(source)
+        except ValueError as exc:
+            os.dup2(saved, 2)
+            captured.seek(0)
+            lines = [line.strip() for line in captured.read().decode(errors="replace").splitlines()]
+            first = next((line.removeprefix("Error:").strip() for line in lines if line.startswith("Error:")), "")
+            raise ValueError(f"{str(exc).splitlines()[0]}" + (f" ({first})" if first else "")) from None
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+
+
+def _home_within_limits(model: pin.Model, home: np.ndarray) -> np.ndarray:
+    """``home`` with each limited revolute angle outside its limits moved by a whole turn into them (if it fits)."""
+    home = home.copy()
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        if joint.nq != 1 or not joint.shortname().startswith(("JointModelR", "JointModelRevolute")):
+            continue
+        i = joint.idx_q
+        lo, hi = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
+        if not (lo < hi and hi - lo < 1e3) or lo <= home[i] <= hi:
+            continue
+        turned = home[i] + 2.0 * np.pi * np.ceil((lo - home[i]) / (2.0 * np.pi))
+        if lo <= turned <= hi:
+            home[i] = turned
+    return home
 
 
 @cache
@@ -181,7 +225,7 @@ def from_example_robot_data(
     """
     cached, q0 = _load_erd(name)
     model = cached.copy()
-    home = q0.copy()
+    home = _home_within_limits(model, q0)
     default_joints = ERD_DEFAULT_JOINTS.get(name)
     if name in HOME_CONFIGURATIONS:
         for joint, value in zip(default_joints, HOME_CONFIGURATIONS[name]):
