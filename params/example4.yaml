@@ -216,5 +216,17 @@ sim_robot:
     overrun_error: 0.1
     # share of commands clamped at the effort limit in the window above which /diagnostics is WARN (while saturated the predefined-time bound does not hold); [0, 1]
     clamp_warn: 0.01
+    # position limits of the model: inelastic (after each RK4 sub-step q is clamped into the limits and the velocity into the limit cancelled) or off; contacts are reported on /diagnostics; one of `inelastic`, `off`; read-only
+    joint_limits: inelastic
+    # velocity limits of the model: report (sub-steps over the limit counted on /diagnostics) or enforce (abs(dq) clamped to the limit after each sub-step, and reported); one of `report`, `enforce`; read-only
+    velocity_limits: report
+    # factor on the URDF joint damping: viscous torque -damping_scale*b*dq (0 = off); [0, 1000]; read-only
+    damping_scale: 1.0
+    # factor on the URDF joint friction: Coulomb torque -friction_scale*f*tanh(dq/friction_velocity) (0 = off); [0, 1000]; read-only
+    friction_scale: 1.0
+    # regularisation speed of the Coulomb friction (tanh width; stable RK4 needs dt_plant*f/(friction_velocity*inertia) below ~2) [rad/s or m/s]; [1e-06, 10]; read-only
+    friction_velocity: 0.01
+    # scripted link wrenches, each '{frame: NAME, force: [fx, fy, fz], torque: [tx, ty, tz], t_start: s, duration: s, axes: local|world}' (force and torque at the frame's origin; axes of the frame by default); empty = none
+    # link_wrench: []  (not set: the default)
     # external torque terms, summed: none, example3, example5, example6, or 'kind: {options}' with kind in sine, step, ramp, noise (+ t_start, duration); empty = none
     disturbance: [example3]

@@ -22,12 +22,14 @@ from ..robot_control.factory import make_controller
 from ..robot_control.schema import per_joint
 from ..robots import RobotModel
 from ..sim.loop import simulate_robot
+from ..sim.physics import PhysicsTables, PlantPhysics, frame_ref
 from ..sim.plant import PlantStepper
 from ..sim.run import RobotRun
 from .disturbance import make_sim_disturbance
 from .reference import check_reference_values, reference_from_values
 from .robot import ConfigError, build_robot_model
 from .schemas import CONTROLLER_NODE_SCHEMA, SIM_SCHEMA, n_sub
+from .wrench import make_link_wrenches
 
 #: The controller's per-joint arrays (one value per joint, or one for all), of every law.
 PER_JOINT = ("b0", "b1", "b2", "b0_hat_init", "b1_hat_init", "b2_hat_init", "effort_limit")
@@ -116,7 +118,8 @@ class SimConfig:
         return {**_model_defaults(self.plant), "q0": tuple(self.plant.home.tolist()), "dq0": (0.0,) * self.n}
 
     def check(self, candidate: Mapping[str, Any]) -> str | None:
-        """Why ``candidate`` does not fit this model (lengths, the disturbance terms)."""
+        """Why ``candidate`` does not fit this model (lengths, the disturbance terms, the link
+        wrenches' frames, q0 outside the position limits)."""
         for name in ("q0", "dq0"):
             if candidate[name] and len(candidate[name]) != self.n:
                 return (f"{name} has {len(candidate[name])} elements, must have one per joint "
@@ -124,9 +127,30 @@ class SimConfig:
         try:
             self.effort_limit(candidate)
             make_sim_disturbance(candidate["disturbance"], self.n)
+            physics = self.physics(candidate)
+            tables = PhysicsTables(self.plant, physics)
+            q0 = np.array(candidate["q0"] or self.plant.home, dtype=float)
+            if physics.joint_limits != "off":
+                lower, upper = tables.lower, tables.upper
+                for i in np.flatnonzero((q0 < lower) | (q0 > upper)).tolist():
+                    return (f"q0[{i}] = {q0[i]:g} is outside the position limits [{lower[i]:g}, {upper[i]:g}] of "
+                            f"joint {self.plant.joint_names[i]!r} (joint_limits = off to start there)")
         except ValueError as exc:
             return str(exc)
         return None
+
+    def physics(self, values: Mapping[str, Any] | None = None) -> PlantPhysics:
+        """The joint physics of the parameters (limits, damping, friction, the scripted link wrenches)."""
+        v = self.values if values is None else values
+        wrenches = make_link_wrenches(v["link_wrench"])
+        for w in wrenches:
+            try:
+                frame_ref(self.plant, w.frame)
+            except ValueError as exc:
+                raise ValueError(f"link_wrench frame {w.frame!r}: {exc}") from None
+        return PlantPhysics(joint_limits=v["joint_limits"], velocity_limits=v["velocity_limits"],
+                            damping_scale=v["damping_scale"], friction_scale=v["friction_scale"],
+                            friction_velocity=v["friction_velocity"], wrenches=wrenches)
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q0, dq0): the parameters, else the model's home configuration at rest."""
@@ -154,7 +178,7 @@ class SimConfig:
         """The plant stepper at the initial state (``disturbance`` default: the parameter's)."""
         return PlantStepper(self.plant, *self.initial_state(), dt=self.dt_control, n_sub=self.n_sub,
                             disturbance=self.disturbance() if disturbance is None else disturbance,
-                            effort_limit=self.effort_limit())
+                            effort_limit=self.effort_limit(), physics=self.physics())
 
 
 @dataclass(frozen=True)
@@ -183,4 +207,4 @@ class Scenario:
         return simulate_robot(
             sim.plant, self.controller.controller(), self.controller.reference(q0), q0, dq0, duration,
             disturbance=sim.disturbance(), dt_control=sim.dt_control, dt_plant=sim.values["dt_plant"],
-            effort_limit=sim.effort_limit(), **options)
+            effort_limit=sim.effort_limit(), physics=sim.physics(), **options)

@@ -3,7 +3,8 @@
 ``CONTROLLER_NODE_SCHEMA``: the nominal model, the law and its gains
 (:data:`~ptsmc_core.robot_control.schema.ROBOT_CONTROL_SCHEMA`), the reference, and the
 controller's timing and fault policies. ``SIM_SCHEMA``: the true model, the initial state, the
-stepping mode and sizes, the effort limit and the disturbance.
+stepping mode and sizes, the effort limit, the joint physics (limits, damping, friction, link
+wrenches) and the disturbance.
 """
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from typing import Any
 
 from ..robot_control.schema import ROBOT_CONTROL_SCHEMA
 from ..schema import NONNEGATIVE, POSITIVE, Field, Interval, Rule, Schema
+from ..sim.physics import JOINT_LIMITS, VELOCITY_LIMITS
 from .names import CONTROLLER_NODE, SIM_NODE
 from .reference import REFERENCE_FIELDS
 from .robot import robot_fields
@@ -82,6 +84,35 @@ CONTROLLER_NODE_SCHEMA = (
 )
 
 
+def physics_fields() -> list[Field]:
+    """The plant's joint physics beyond rigid-body dynamics (docs/models.md#plant-physics)."""
+    scale = Interval(0.0, 1e3)
+    return [
+        Field("joint_limits", "string", "inelastic",
+              "position limits of the model: inelastic (after each RK4 sub-step q is clamped into the limits and "
+              "the velocity into the limit cancelled) or off; contacts are reported on /diagnostics",
+              choices=JOINT_LIMITS, read_only=True, group="physics"),
+        Field("velocity_limits", "string", "report",
+              "velocity limits of the model: report (sub-steps over the limit counted on /diagnostics) or "
+              "enforce (abs(dq) clamped to the limit after each sub-step, and reported)",
+              choices=VELOCITY_LIMITS, read_only=True, group="physics"),
+        Field("damping_scale", "double", 1.0,
+              "factor on the URDF joint damping: viscous torque -damping_scale*b*dq (0 = off)", scale,
+              read_only=True, group="physics"),
+        Field("friction_scale", "double", 1.0,
+              "factor on the URDF joint friction: Coulomb torque -friction_scale*f*tanh(dq/friction_velocity) "
+              "(0 = off)", scale, read_only=True, group="physics"),
+        Field("friction_velocity", "double", 0.01,
+              "regularisation speed of the Coulomb friction (tanh width; stable RK4 needs "
+              "dt_plant*f/(friction_velocity*inertia) below ~2)", Interval(1e-6, 10.0), unit="rad/s or m/s",
+              read_only=True, group="physics"),
+        Field("link_wrench", "string_array", (),
+              "scripted link wrenches, each '{frame: NAME, force: [fx, fy, fz], torque: [tx, ty, tz], t_start: s, "
+              "duration: s, axes: local|world}' (force and torque at the frame's origin; axes of the frame by "
+              "default); empty = none", group="physics"),
+    ]
+
+
 def _steps_per_period(v: Mapping[str, Any]) -> float:
     return v["dt_control"] / v["dt_plant"]
 
@@ -125,6 +156,7 @@ SIM_SCHEMA = Schema.of(
               "realtime: hold the initial state (and keep publishing it) until the first valid command "
               "arrives, instead of integrating with zero torque", group="timing"),
         *runtime_fields(),
+        *physics_fields(),
         Field("disturbance", "string_array", (),
               "external torque terms, summed: none, example3, example5, example6, or "
               "'kind: {options}' with kind in sine, step, ramp, noise (+ t_start, duration); empty = none",

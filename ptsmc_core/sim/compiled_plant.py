@@ -3,15 +3,19 @@
 The plant side of the closed loop calls forward dynamics four times per RK4 step; through
 Pinocchio's Python bindings each call costs ~0.8 us plus the interpreted RK4 arithmetic
 (~25 us per step for the two-link arm, issue 6 profile). This module runs the whole RK4
-step, ABA included, in one compiled call, for kinematic trees of 1-DOF revolute and
-prismatic joints (every built-in robot; anything else uses Pinocchio).
+step, ABA included, in one compiled call, for kinematic trees of 1-DOF revolute, continuous and
+prismatic joints (every built-in robot; anything else uses Pinocchio), in joint coordinates (a
+continuous joint's angle, ``robots.coordinates``).
 
 Conventions follow Pinocchio: spatial vectors are (linear; angular) in the joint frame,
 ``liMi = jointPlacement * joint motion``, rotor inertia ``armature`` added to the
-articulated inertia of its joint, gravity ``model.gravity``; no damping or friction (as
-``pinocchio.aba``); the spatial pieces it shares with the inverse dynamics (RNEA) are in
-:mod:`.spatial`. ``tests/test_compiled.py`` checks ABA and RNEA against Pinocchio and the RK4
-step against the interpreted one.
+articulated inertia of its joint, gravity ``model.gravity``, external forces ``fext`` subtracted
+from the bias forces (as ``pinocchio.aba(model, data, q, v, tau, fext)``); the spatial pieces it
+shares with the inverse dynamics (RNEA) are in :mod:`.spatial`. The joint physics of
+:mod:`.physics` (damping and friction at each stage, link wrenches, the end-of-sub-step stops)
+are applied by the RK4 step from its ``phys`` tables, in the order of the reference engine
+(``sim.plant``). ``tests/test_compiled.py`` and ``tests/test_physics.py`` check ABA and RNEA against
+Pinocchio and the RK4 step against the interpreted one.
 """
 from __future__ import annotations
 
@@ -21,7 +25,26 @@ import numpy as np
 import pinocchio as pin
 
 from ..jit import njit
+from ..robots.coordinates import joint_axis
 from ._cache import drop_stale_cache
+from .physics import (
+    F_DAMPING,
+    F_FRICTION,
+    F_LIMITS,
+    F_VEL_ENFORCE,
+    F_VEL_REPORT,
+    H_POSITION,
+    H_VELOCITY,
+    N_FLAGS,
+    W_F,
+    W_JOINT,
+    W_N,
+    W_NCOL,
+    W_P,
+    W_T0,
+    W_T1,
+    W_WORLD,
+)
 from .spatial import (
     _ARMATURE,
     _AXIS,
@@ -35,6 +58,7 @@ from .spatial import (
     _W_C,
     _W_D,
     _W_IA,
+    _W_OR,
     _W_P,
     _W_PA,
     _W_R,
@@ -54,7 +78,7 @@ from .spatial import (
     _rnea,
 )
 
-drop_stale_cache(__file__, "sim/spatial.py")
+drop_stale_cache(__file__, "sim/spatial.py", "sim/physics.py")
 
 _REVOLUTE, _PRISMATIC = 0, 1
 
@@ -64,15 +88,18 @@ class UnsupportedModel(ValueError):
 
 
 def _joint_kind(joint) -> tuple[int, np.ndarray]:
+    """(kind, axis); a continuous joint is a revolute one in joint coordinates (its angle)."""
     short = joint.shortname()
-    for prefix, kind in (("JointModelR", _REVOLUTE), ("JointModelP", _PRISMATIC)):
+    for prefix, kind in (("JointModelR", _REVOLUTE), ("JointModelRUB", _REVOLUTE), ("JointModelP", _PRISMATIC)):
         if short in (prefix + "X", prefix + "Y", prefix + "Z"):
             axis = np.zeros(3)
             axis["XYZ".index(short[-1])] = 1.0
             return kind, axis
     if short in ("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"):
         return (_REVOLUTE if "Revolute" in short else _PRISMATIC), np.array(joint.extract().axis, dtype=float)
-    raise UnsupportedModel(f"joint type {short} (only 1-DOF revolute/prismatic joints are compiled)")
+    if short == "JointModelRevoluteUnboundedUnaligned":
+        return _REVOLUTE, joint_axis(joint)[3:].copy()
+    raise UnsupportedModel(f"joint type {short} (only 1-DOF revolute, continuous and prismatic joints are compiled)")
 
 
 class CompiledTree:
@@ -80,7 +107,7 @@ class CompiledTree:
 
     def __init__(self, model: pin.Model) -> None:
         nj = model.njoints - 1
-        if model.nq != model.nv or model.nv != nj:
+        if model.nv != nj or any(model.nvs[j] != 1 for j in range(1, model.njoints)):
             raise UnsupportedModel(f"nq = {model.nq}, nv = {model.nv}, {nj} joints: needs one DOF per joint")
         self.nv = model.nv
         geo = np.zeros((nj, _NCOL))
@@ -107,17 +134,20 @@ class CompiledTree:
         self._work = np.zeros((nj, _WCOL))  # scratch of the compiled calls (not thread-safe)
         _fill_body_inertias(geo, self._work)
         self._no_sines = np.zeros((0, 4, self.nv))
+        self.no_physics = no_physics(self.nv)
         # compile (or load from numba's cache) now, not in the middle of a real-time loop
         zeros = np.zeros(self.nv)
         self.rk4(zeros, zeros, zeros, 1e-4, 1)  # (no disturbance = an empty sine table)
         self.rk4(zeros, zeros, zeros, 1e-4, 1, d=np.zeros((3, self.nv)))
         self.inverse_dynamics(zeros, zeros, zeros)
 
-    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """ddq = ABA(q, v, tau) (as ``pinocchio.aba``)."""
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, wrenches: np.ndarray | None = None,
+                         t: float = 0.0) -> np.ndarray:
+        """ddq = ABA(q, v, tau, fext) (as ``pinocchio.aba``); ``wrenches``: a wrench table of
+        :class:`~.physics.PhysicsTables` (those active at ``t`` act), or None."""
         out = np.empty(self.nv)
         _aba(self.geo, self.ints, self.gravity, np.asarray(q, float), np.asarray(v, float),
-             np.asarray(tau, float), out, self._work)
+             np.asarray(tau, float), out, self._work, _NO_WRENCHES if wrenches is None else wrenches, float(t))
         return out
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -127,10 +157,12 @@ class CompiledTree:
         return out
 
     def rk4(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, n_sub: int, t0: float = 0.0,
-            d: np.ndarray | None = None, sines: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+            d: np.ndarray | None = None, sines: np.ndarray | None = None,
+            phys: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``n_sub`` RK4 steps of ``h`` from time ``t0`` with ``tau`` held. The disturbance at
         t, t + h/2, t + h of each sub-step: ``d`` ((2 n_sub + 1, nv) values), or evaluated
-        here from ``sines`` (a ``Term.sine_table()``), or none."""
+        here from ``sines`` (a ``Term.sine_table()``), or none. ``phys``: the joint physics
+        (``PhysicsTables.kernel_args()``), or none."""
         use_sines = d is None  # no values: sines, or none (an empty table adds nothing)
         if use_sines:
             d = _NO_VALUES
@@ -139,11 +171,19 @@ class CompiledTree:
         else:
             sines = _NO_SINES
         return _rk4(self.geo, self.ints, self.gravity, q, v, tau, float(h), int(n_sub), self._work,
-                    float(t0), d, sines, use_sines)
+                    float(t0), d, sines, use_sines, self.no_physics if phys is None else phys)
 
 
 _NO_VALUES = np.zeros((0, 0))
 _NO_SINES = np.zeros((0, 4, 0))
+_NO_WRENCHES = np.zeros((0, W_NCOL))
+
+
+def no_physics(n: int) -> tuple:
+    """Kernel tables that model nothing beyond rigid-body dynamics (the types of ``PhysicsTables.kernel_args``)."""
+    zeros = np.zeros(n)
+    return (np.zeros(N_FLAGS, dtype=np.int64), zeros, zeros, zeros, zeros, zeros, np.ones(1), _NO_WRENCHES,
+            np.zeros((2, n + 1), dtype=np.int64))
 
 
 def sine_values(table: np.ndarray, times: np.ndarray) -> np.ndarray:
@@ -171,9 +211,15 @@ def _sines(table, t, tau, out):
 
 
 @njit
-def _aba(geo, ints, gravity, q, v, tau, ddq, w):
-    """ddq = ABA(q, v, tau); ``w``: (njoints, _WCOL) workspace."""
+def _aba(geo, ints, gravity, q, v, tau, ddq, w, wrenches, t):
+    """ddq = ABA(q, v, tau, fext); ``w``: (njoints, _WCOL) workspace; ``wrenches``: a wrench table
+    (``physics.W_*`` columns; the rows with t_start <= t < t_end act)."""
     nj = geo.shape[0]
+    nw = wrenches.shape[0]
+    world = False
+    for k in range(nw):
+        if wrenches[k, W_WORLD] != 0.0:
+            world = True
     # pass 1: kinematics, rigid-body inertias (as IA) and bias forces (as pA)
     for j in range(nj):
         g = geo[j]
@@ -182,6 +228,10 @@ def _aba(geo, ints, gravity, q, v, tau, ddq, w):
         _joint_kinematics(g, wj, w[parent], kind, q[iv], v[iv], parent >= 0)
         _load_body_inertia(g, wj)
         _inertia_force(wj, _W_V, _W_PA)  # bias force pA = v x* (I v)
+        if world:
+            _world_rotation(wj, w[parent], parent >= 0)
+    if nw > 0:
+        _subtract_wrenches(w, wrenches, t)
     # pass 2: articulated inertias and bias forces, leaves to root
     for j in range(nj - 1, -1, -1):
         wj = w[j]
@@ -238,6 +288,49 @@ def _aba(geo, ints, gravity, q, v, tau, ddq, w):
 
 
 @njit
+def _world_rotation(wj, wp, has_parent):
+    """wj's world rotation oR_j = oR_parent R_j (row-major 3x3 at _W_OR)."""
+    for r in range(3):
+        for k in range(3):
+            if has_parent:
+                acc = 0.0
+                for m in range(3):
+                    acc += wp[_W_OR + 3 * r + m] * wj[_W_R + 3 * m + k]
+            else:
+                acc = wj[_W_R + 3 * r + k]
+            wj[_W_OR + 3 * r + k] = acc
+
+
+@njit
+def _subtract_wrenches(w, wrenches, t):
+    """pA_j -= fext_j for every wrench active at ``t`` (Pinocchio's ABA with fext): in joint j's
+    frame, f = oR_j^T F (world axes) or the stored f (local axes), n likewise, plus p x f."""
+    for k in range(wrenches.shape[0]):
+        row = wrenches[k]
+        if not (row[W_T0] <= t < row[W_T1]):
+            continue
+        wj = w[int(row[W_JOINT])]
+        f0, f1, f2 = row[W_F], row[W_F + 1], row[W_F + 2]
+        n0, n1, n2 = row[W_N], row[W_N + 1], row[W_N + 2]
+        if row[W_WORLD] != 0.0:  # R^T (F; T), R = oR_j
+            R = wj[_W_OR:_W_OR + 9]
+            f0, f1, f2 = (R[0] * f0 + R[3] * f1 + R[6] * f2, R[1] * f0 + R[4] * f1 + R[7] * f2,
+                          R[2] * f0 + R[5] * f1 + R[8] * f2)
+            n0, n1, n2 = (R[0] * n0 + R[3] * n1 + R[6] * n2, R[1] * n0 + R[4] * n1 + R[7] * n2,
+                          R[2] * n0 + R[5] * n1 + R[8] * n2)
+            p0, p1, p2 = row[W_P], row[W_P + 1], row[W_P + 2]
+            n0 += p1 * f2 - p2 * f1
+            n1 += p2 * f0 - p0 * f2
+            n2 += p0 * f1 - p1 * f0
+        wj[_W_PA] -= f0
+        wj[_W_PA + 1] -= f1
+        wj[_W_PA + 2] -= f2
+        wj[_W_PA + 3] -= n0
+        wj[_W_PA + 4] -= n1
+        wj[_W_PA + 5] -= n2
+
+
+@njit
 def _add_to_parent(wj, wp):
     """IA_parent += X^T Ia X, pA_parent += X^T pa, with X = [[R^T, -R^T[p]x], [0, R^T]]
     for joint j's (R, p); Ia in wj's IA, pa in wj's TMP."""
@@ -279,31 +372,77 @@ def _add_to_parent(wj, wp):
 
 
 @njit
-def _rk4(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sines):
+def _rk4(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sines, phys):
     """Classical RK4, the same formulas and order as ``sim.plant._rk4_arrays``; returns new
     (q, v) arrays (:func:`_rk4_into` with fresh scratch)."""
     n = q.shape[0]
     qn = np.empty(n)
     vn = np.empty(n)
-    _rk4_into(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sines, np.empty((13, n)), qn, vn)
+    _rk4_into(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sines, np.empty((14, n)), qn, vn, phys)
     return qn, vn
 
 
 @njit
-def _rk4_into(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sines, s, qn, vn):
-    """:func:`_rk4` into ``qn``, ``vn`` with the (13, n) scratch ``s`` (no allocation); element by
-    element the same operations as the array expressions of ``sim.plant._rk4_arrays``."""
+def _stage(geo, ints, gravity, q, v, u, a, w, t, phys, ue):
+    """a = ABA(q, v, u + joint torques, link wrenches at t): the right-hand side at one RK stage
+    (``ue``: scratch for the torque with damping and friction)."""
+    flags, damping, friction, eps, wrenches = phys[0], phys[4], phys[5], phys[6][0], phys[7]
+    if flags[F_DAMPING] != 0 or flags[F_FRICTION] != 0:
+        for i in range(u.shape[0]):  # u - b v - f tanh(v / eps), as PhysicsTables.joint_torque
+            ue[i] = u[i] + (-(damping[i] * v[i]) - friction[i] * math.tanh(v[i] / eps))
+        _aba(geo, ints, gravity, q, v, ue, a, w, wrenches, t)
+    else:
+        _aba(geo, ints, gravity, q, v, u, a, w, wrenches, t)
+
+
+@njit
+def _stops(qn, vn, phys):
+    """The end-of-sub-step stops (as ``PhysicsTables.stops``): q clamped into [lower, upper] and
+    the velocity into the limit cancelled; then |v| over the velocity limit counted (enforce: clamped)."""
+    flags, lower, upper, vlim, hits = phys[0], phys[1], phys[2], phys[3], phys[8]
+    n = qn.shape[0]
+    if flags[F_LIMITS] != 0:
+        for i in range(n):
+            x = qn[i]
+            if x < lower[i]:
+                qn[i] = lower[i]
+                if vn[i] < 0.0:
+                    vn[i] = 0.0
+                hits[H_POSITION, i] += 1
+                hits[H_POSITION, n] += 1
+            elif x > upper[i]:
+                qn[i] = upper[i]
+                if vn[i] > 0.0:
+                    vn[i] = 0.0
+                hits[H_POSITION, i] += 1
+                hits[H_POSITION, n] += 1
+    if flags[F_VEL_REPORT] != 0 or flags[F_VEL_ENFORCE] != 0:
+        for i in range(n):
+            x = vn[i]
+            if abs(x) > vlim[i]:
+                if flags[F_VEL_ENFORCE] != 0:
+                    vn[i] = -vlim[i] if x < 0.0 else vlim[i]
+                hits[H_VELOCITY, i] += 1
+                hits[H_VELOCITY, n] += 1
+
+
+@njit
+def _rk4_into(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sines, s, qn, vn, phys):
+    """:func:`_rk4` into ``qn``, ``vn`` with the (14, n) scratch ``s`` (no allocation); element by
+    element the same operations as the array expressions of ``sim.plant._rk4_arrays``. The
+    stage times (for the link wrenches) are t, t + h/2, t + h of each sub-step, t = t0 + j h."""
     half = 0.5 * h
     sixth = h / 6.0
     n = q.shape[0]
     a1, a2, a3, a4, u1, u2, u4 = s[0], s[1], s[2], s[3], s[4], s[5], s[6]
-    q2, v2, q3, v3, q4, v4 = s[7], s[8], s[9], s[10], s[11], s[12]
+    q2, v2, q3, v3, q4, v4, ue = s[7], s[8], s[9], s[10], s[11], s[12], s[13]
+    stops = phys[0][F_LIMITS] != 0 or phys[0][F_VEL_REPORT] != 0 or phys[0][F_VEL_ENFORCE] != 0
     for i in range(n):
         qn[i] = q[i]
         vn[i] = v[i]
     for j in range(n_sub):
+        t = t0 + j * h
         if use_sines:
-            t = t0 + j * h
             if j == 0:
                 _sines(sines, t, tau, u1)
             else:
@@ -315,19 +454,21 @@ def _rk4_into(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sine
                 u1[i] = tau[i] + d[2 * j, i]
                 u2[i] = tau[i] + d[2 * j + 1, i]
                 u4[i] = tau[i] + d[2 * j + 2, i]
-        _aba(geo, ints, gravity, qn, vn, u1, a1, w)
+        _stage(geo, ints, gravity, qn, vn, u1, a1, w, t, phys, ue)
         for i in range(n):
             q2[i] = qn[i] + half * vn[i]
             v2[i] = vn[i] + half * a1[i]
-        _aba(geo, ints, gravity, q2, v2, u2, a2, w)
+        _stage(geo, ints, gravity, q2, v2, u2, a2, w, t + half, phys, ue)
         for i in range(n):
             q3[i] = qn[i] + half * v2[i]
             v3[i] = vn[i] + half * a2[i]
-        _aba(geo, ints, gravity, q3, v3, u2, a3, w)
+        _stage(geo, ints, gravity, q3, v3, u2, a3, w, t + half, phys, ue)
         for i in range(n):
             q4[i] = qn[i] + h * v3[i]
             v4[i] = vn[i] + h * a3[i]
-        _aba(geo, ints, gravity, q4, v4, u4, a4, w)
+        _stage(geo, ints, gravity, q4, v4, u4, a4, w, t + h, phys, ue)
         for i in range(n):
             qn[i] = qn[i] + sixth * (vn[i] + 2.0 * (v2[i] + v3[i]) + v4[i])
             vn[i] = vn[i] + sixth * (a1[i] + 2.0 * (a2[i] + a3[i]) + a4[i])
+        if stops:
+            _stops(qn, vn, phys)

@@ -109,7 +109,7 @@ def fused_loop(plan: FusionPlan, stepper: PlantStepper, controller: RobotControl
     state = stepper.state
     q, v = state.q.copy(), state.dq.copy()
     x, out, tau_c, tau_a, rbuf = np.empty((5, n)), np.zeros((rows, n)), np.empty(n), np.empty(n), np.empty((3, n))
-    scratch = np.empty((15, n))
+    scratch = np.empty((16, n))
     counters = np.zeros(fk.N_COUNTERS, dtype=np.int64)
     chunk = max(1, n_steps // 100) if progress is not None else n_steps + 1
     status, k0 = fk.RUNNING, 0
@@ -120,7 +120,7 @@ def fused_loop(plan: FusionPlan, stepper: PlantStepper, controller: RobotControl
             k0, k1, n_steps, stepper.dt, stepper.t0, stamp, log_every, plan.plant, plan.sines, plan.p_lim,
             stepper.n_sub, law.law, plan.nominal, law.gains, law.b_init, law.par, law.cv, law.limit,
             plan.ref_kind, plan.ref_exp, plan.ref_sine, q, v, law.b_hat, law.rate, law.t_prev, x, out, tau_c,
-            tau_a, rbuf, scratch, logs, counters)
+            tau_a, rbuf, scratch, logs, counters, stepper.physics_args())
         k0 = k1
         if progress is not None and status == fk.RUNNING:
             progress(min(k0, n_steps) / n_steps)

@@ -5,8 +5,9 @@
 step calls, in the same order with the same arguments, so that both give bit-identical runs:
 the reference (``references._exponential`` / ``_sinusoid``), the per-joint law
 (``robot_control._kernels.theorem2_joints`` / ``theorem3_joints``), the nominal RNEA
-(``spatial._rnea``), both effort clamps and the plant's RK4 with the sines in the kernel
-(``compiled_plant._rk4``). :mod:`.fused` packs the arguments and builds the run.
+(``spatial._rnea``), both effort clamps and the plant's RK4 with the sines in the kernel and
+the joint physics (``compiled_plant._rk4_into``: limits, damping, friction, link wrenches).
+:mod:`.fused` packs the arguments and builds the run.
 """
 from __future__ import annotations
 
@@ -21,8 +22,8 @@ from ._cache import drop_stale_cache
 from .compiled_plant import _NO_VALUES, _rk4_into
 from .spatial import _rnea
 
-drop_stale_cache(__file__, "sim/compiled_plant.py", "sim/spatial.py", "robot_control/_kernels.py", "control_law.py",
-                 "_jit_ops.py", "references.py")
+drop_stale_cache(__file__, "sim/compiled_plant.py", "sim/spatial.py", "sim/physics.py", "robot_control/_kernels.py",
+                 "control_law.py", "_jit_ops.py", "references.py")
 
 #: ``status`` of :func:`fused_steps`
 RUNNING, FINISHED, BAD_TORQUE, DIVERGED = 0, 1, 2, 3
@@ -62,7 +63,7 @@ def _finite(x) -> bool:
 @njit
 def fused_steps(k0, k1, n_steps, dt, t0, stamp, log_every, plant, sines, p_lim, n_sub,
                 law, nominal, gains, b_init, par, cv, c_lim, ref_kind, ref_exp, ref_sine,
-                q, v, b_hat, rate, t_prev, x, out, tau_c, tau_a, rbuf, scratch, logs, counters):
+                q, v, b_hat, rate, t_prev, x, out, tau_c, tau_a, rbuf, scratch, logs, counters, phys):
     """Control steps k0 <= k < k1 (k = n_steps: the last sample, logged, not advanced).
 
     ``plant``/``nominal``: (geo, ints, gravity, workspace) of the true and nominal trees;
@@ -71,7 +72,8 @@ def fused_steps(k0, k1, n_steps, dt, t0, stamp, log_every, plant, sines, p_lim, 
     b2) or THEOREM3 (``b_hat``, ``b_init``, ``rate``, ``par`` as the adaptive controller's);
     ``t_prev``: [time of the previous update, 1 if there was one]. ``q``, ``v``, ``b_hat``,
     ``rate``, ``t_prev`` are updated in place; ``out``, ``tau_c`` keep the last update's
-    kernel rows and torque; ``scratch``: (15, n) for the RK4 step. ``logs``: (t, q, dq, ref,
+    kernel rows and torque; ``scratch``: (16, n) for the RK4 step; ``phys``: the plant's joint
+    physics tables (``PhysicsTables.kernel_args()``, counters updated in place). ``logs``: (t, q, dq, ref,
     tau_cmd, tau, out rows, clamped, saturated) arrays, filled from row ``counters[NEXT_LOG]`` on. Returns a status:
     RUNNING (k1 reached), FINISHED, BAD_TORQUE or DIVERGED (at ``counters[FAIL_STEP]``).
     """
@@ -127,8 +129,9 @@ def fused_steps(k0, k1, n_steps, dt, t0, stamp, log_every, plant, sines, p_lim, 
             counters[FAIL_STEP] = k
             return BAD_TORQUE
         counters[N_CLAMPED] += clamped
-        qn, vn = scratch[13], scratch[14]
-        _rk4_into(geo, ints, gravity, q, v, tau_a, h, n_sub, work, t, _NO_VALUES, sines, True, scratch[:13], qn, vn)
+        qn, vn = scratch[14], scratch[15]
+        _rk4_into(geo, ints, gravity, q, v, tau_a, h, n_sub, work, t, _NO_VALUES, sines, True, scratch[:14], qn, vn,
+                  phys)
         if not (_finite(qn) and _finite(vn)):
             counters[FAIL_STEP] = k
             return DIVERGED

@@ -23,6 +23,7 @@ from ..jsonable import jsonable
 from ..robot_control.base import RefSample, RobotController
 from ..robots.model import RobotModel
 from .fused import fused_loop, fusion_plan
+from .physics import PlantPhysics
 from .plant import Disturbance, PlantDiverged, PlantStepper, _all_finite
 from .run import LoopLog, RobotRun, versions
 
@@ -57,6 +58,7 @@ def simulate_robot(
     engine: str = "auto",
     loop: str = "auto",
     controller_time: str = "grid",
+    physics: PlantPhysics | None = None,
 ) -> RobotRun:
     """Run the closed loop on [0, t_end] and return the log.
 
@@ -72,7 +74,9 @@ def simulate_robot(
     fused compiled loop when it supports the run, else the Python-driven one), "fused"
     (ValueError naming what it does not support) or "python". ``controller_time``: "grid" (the
     controller and the reference see t_k) or "stamp" (whole-nanosecond stamps
-    round(t_k 1e9) 1e-9, as a lockstep ROS run); the plant stays on the grid.
+    round(t_k 1e9) 1e-9, as a lockstep ROS run); the plant stays on the grid. ``physics``: the
+    plant's joint limits, damping, friction and link wrenches (:class:`~.physics.PlantPhysics`;
+    default: the model's limits, damping and friction, no wrench; the paper's models have none).
     """
     if on_diverge not in ("raise", "stop"):
         raise ValueError(f"on_diverge must be 'raise' or 'stop', got {on_diverge!r}")
@@ -96,7 +100,7 @@ def simulate_robot(
     nv = plant.nv
     stepper = PlantStepper(
         plant, q0, dq0, dt=dt_control, n_sub=n_sub, disturbance=disturbance, effort_limit=effort_limit,
-        engine=engine,
+        engine=engine, physics=physics,
     )
     if reset_controller:
         controller.reset()
@@ -128,6 +132,9 @@ def simulate_robot(
         "n_saturated_steps": int(log.n_saturated),
         "integrator": "classical RK4, zero-order hold on tau, disturbance at RK stage times",
         "engine": stepper.engine,
+        "physics": stepper.physics.describe(),
+        "limit_hits": stepper.limit_hits.tolist(),
+        "velocity_limit_hits": stepper.velocity_hits.tolist(),
         "loop": "python" if plan is None else "fused",
         "loop_fallback": why,
         "controller_time": controller_time,

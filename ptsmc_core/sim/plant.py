@@ -2,8 +2,9 @@
 
 The controller's torque is clamped to ``±effort_limit`` (when given) and held constant
 (zero-order hold) while the plant is advanced by classical RK4 over the control period in
-``n_sub = dt_control / dt_plant`` sub-steps, with the disturbance evaluated at the RK stage
-times. :class:`PlantStepper` owns the plant state, the clamp and the time grid
+``n_sub = dt_control / dt_plant`` sub-steps, with the disturbance, the joint damping and friction
+and the link wrenches evaluated at the RK stage times and the joint-limit stops applied after
+each sub-step (:mod:`.physics`). :class:`PlantStepper` owns the plant state, the clamp and the time grid
 ``t_k = t0 + k dt`` (never accumulated); the offline loop (:func:`ptsmc_core.sim.loop.simulate_robot`)
 and the ROS sim node both step through it, so a lockstep ROS run that feeds the same torques
 reproduces an offline run to round-off.
@@ -18,9 +19,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from ..robots.model import RobotModel
 from .compiled_plant import CompiledTree, UnsupportedModel, sine_values
+from .physics import F_LIMITS, H_POSITION, H_VELOCITY, LinkWrench, PhysicsTables, PlantPhysics
 
 Disturbance = Callable[[float], Any]
 
@@ -88,18 +91,19 @@ def plant_step(
     non-finite. The returned time is ``state.t + dt``.
     """
     dist = _disturbance_fn(disturbance, plant.nv)
-    rk4 = _integrator(plant, "auto")
+    rk4 = _integrator(plant, "auto", PhysicsTables(plant, PlantPhysics.off()))
     return _plant_step(rk4, state, np.asarray(tau, dtype=float), float(dt), dist, int(n_sub))
 
 
 ENGINES = ("auto", "compiled", "pinocchio")
 
 
-def _integrator(plant: RobotModel, engine: str):
+def _integrator(plant: RobotModel, engine: str, tables: PhysicsTables | None = None):
     """The RK4 integrator ``rk4(t0, q, v, tau, h, dist, n_sub) -> (q, v)`` for ``engine``:
     "compiled" (:mod:`.compiled_plant`, ABA and RK4 in one numba call), "pinocchio"
     (:func:`_rk4_arrays` around ``pinocchio.aba``), "auto" (compiled when the model is
-    supported, else pinocchio)."""
+    supported, else pinocchio). ``tables``: the joint physics (read at every call: its
+    wrenches may change; None: rigid-body dynamics only)."""
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r} must be one of {', '.join(ENGINES)}")
     if engine != "pinocchio":
@@ -109,10 +113,13 @@ def _integrator(plant: RobotModel, engine: str):
             if engine == "compiled":
                 raise
         else:
+            holder = tables if tables is not None else _NoTables(tree)
+
             def compiled(t0, q, v, tau, h, dist, n_sub, sines=None):
                 if sines is not None or dist is None:  # evaluated inside the compiled step
-                    return tree.rk4(q, v, tau, h, n_sub, t0, sines=sines)
-                return tree.rk4(q, v, tau, h, n_sub, t0, d=_stage_disturbances(dist, t0, h, n_sub, q.shape[0]))
+                    return tree.rk4(q, v, tau, h, n_sub, t0, sines=sines, phys=holder.args)
+                return tree.rk4(q, v, tau, h, n_sub, t0, d=_stage_disturbances(dist, t0, h, n_sub, q.shape[0]),
+                                phys=holder.args)
 
             compiled.engine = "compiled"
             compiled.tree = tree  # (the fused loop's plant)
@@ -121,10 +128,36 @@ def _integrator(plant: RobotModel, engine: str):
 
     def interpreted(t0, q, v, tau, h, dist, n_sub, sines=None):
         d = None if dist is None else _stage_disturbances(dist, t0, h, n_sub, q.shape[0])
+        if tables is not None and tables.active:
+            return _rk4_arrays(_physics_rhs(plant, tables), q, v, tau, h, d, n_sub, tables, t0)
         return _rk4_arrays(fd, q, v, tau, h, d, n_sub)
 
     interpreted.engine = "pinocchio"
     return interpreted
+
+
+class _NoTables:
+    """The kernel tables of a plant without joint physics."""
+
+    def __init__(self, tree: CompiledTree) -> None:
+        self.args = tree.no_physics
+
+
+def _physics_rhs(plant: RobotModel, tables: PhysicsTables):
+    """The reference engine's right-hand side ``acc(q, v, u, t)``: ``pinocchio.aba`` on
+    u + damping + friction with the link wrenches active at t as ``fext``."""
+    model, data, kin = plant.model, plant.data, plant.model.createData()
+    to_pin = plant.coordinates.to_pin
+
+    def acc(q, v, u, t):
+        joint = tables.joint_torque(v)
+        if joint is not None:
+            u = u + joint
+        q_pin = to_pin(q)
+        fext = tables.fext(q_pin, t, kin) if tables.wrenches else None
+        return pin.aba(model, data, q_pin, v, u) if fext is None else pin.aba(model, data, q_pin, v, u, fext)
+
+    return acc
 
 
 def _stage_disturbances(dist, t0: float, h: float, n_sub: int, nv: int) -> np.ndarray:
@@ -170,9 +203,12 @@ class _RecentValues:
         return value
 
 
-def _rk4_arrays(fd, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, d: np.ndarray | None, n_sub: int):
+def _rk4_arrays(fd, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, d: np.ndarray | None, n_sub: int,
+                tables: PhysicsTables | None = None, t0: float = 0.0):
     """``n_sub`` classical RK4 steps around ``fd`` with ``tau`` held; ``d``: the disturbance at
-    the stage times (:func:`_stage_disturbances`), or None."""
+    the stage times (:func:`_stage_disturbances`), or None. With ``tables``, ``fd(q, v, u, t)``
+    takes the stage time (t, t + h/2, t + h of each sub-step, t = t0 + j h) and the stops of
+    :meth:`PhysicsTables.stops` follow each sub-step."""
     half = 0.5 * h
     sixth = h / 6.0
     for j in range(n_sub):
@@ -182,18 +218,33 @@ def _rk4_arrays(fd, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, d: 
             u1 = tau + d[2 * j]
             u2 = tau + d[2 * j + 1]
             u4 = tau + d[2 * j + 2]
-        a1 = fd(q, v, u1)
-        q2 = q + half * v
-        v2 = v + half * a1
-        a2 = fd(q2, v2, u2)
-        q3 = q + half * v2
-        v3 = v + half * a2
-        a3 = fd(q3, v3, u2)
-        q4 = q + h * v3
-        v4 = v + h * a3
-        a4 = fd(q4, v4, u4)
+        if tables is None:
+            a1 = fd(q, v, u1)
+            q2 = q + half * v
+            v2 = v + half * a1
+            a2 = fd(q2, v2, u2)
+            q3 = q + half * v2
+            v3 = v + half * a2
+            a3 = fd(q3, v3, u2)
+            q4 = q + h * v3
+            v4 = v + h * a3
+            a4 = fd(q4, v4, u4)
+        else:
+            t = t0 + j * h
+            a1 = fd(q, v, u1, t)
+            q2 = q + half * v
+            v2 = v + half * a1
+            a2 = fd(q2, v2, u2, t + half)
+            q3 = q + half * v2
+            v3 = v + half * a2
+            a3 = fd(q3, v3, u2, t + half)
+            q4 = q + h * v3
+            v4 = v + h * a3
+            a4 = fd(q4, v4, u4, t + h)
         q = q + sixth * (v + 2.0 * (v2 + v3) + v4)
         v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
+        if tables is not None:
+            q, v = tables.stops(q, v)
     return q, v
 
 
@@ -223,6 +274,8 @@ class PlantStepper:
     and the ROS sim node so both integrate identically. ``engine`` picks the integrator:
     "compiled" (ABA + RK4 in one numba call; equals ``pinocchio.aba`` to ~1e-15), "pinocchio"
     (RK4 around ``pinocchio.aba``, the reference), "auto" (compiled when supported).
+    ``physics`` (:class:`~.physics.PlantPhysics`, default: the model's limits, damping and
+    friction, no wrench): the joint physics; :attr:`limit_hits` counts its events.
     """
 
     def __init__(
@@ -237,6 +290,7 @@ class PlantStepper:
         effort_limit=None,
         t0: float = 0.0,
         engine: str = "auto",
+        physics: PlantPhysics | None = None,
     ) -> None:
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be positive, got {dt!r}")
@@ -249,7 +303,8 @@ class PlantStepper:
         self.set_disturbance(disturbance)
         self.effort_limit = _as_limit(effort_limit, self.nv)
         self.t0 = float(t0)
-        self._rk4 = _integrator(plant, engine)
+        self.tables = PhysicsTables(plant, physics)
+        self._rk4 = _integrator(plant, engine, self.tables)
         self.engine = self._rk4.engine  #: the integrator in use: "compiled" or "pinocchio"
         self.n_clamped = 0
         self.reset(q0, dq0)
@@ -257,6 +312,7 @@ class PlantStepper:
     def reset(self, q0, dq0=None) -> PlantState:
         q = np.array(q0, dtype=float).reshape(self.nv)
         dq = np.zeros(self.nv) if dq0 is None else np.array(dq0, dtype=float).reshape(self.nv)
+        self._check_within_limits(q)
         self.k = 0
         self.state = PlantState(self.t0, q, dq)
         self.n_clamped = 0
@@ -265,6 +321,40 @@ class PlantStepper:
     @property
     def t(self) -> float:
         return self.state.t
+
+    # -- joint physics ---------------------------------------------------------------------------
+    @property
+    def physics(self) -> PlantPhysics:
+        return self.tables.physics
+
+    def _check_within_limits(self, q: np.ndarray) -> None:
+        if self.tables.flags[F_LIMITS]:
+            lower, upper = self.tables.lower, self.tables.upper
+            for i in np.flatnonzero((q < lower) | (q > upper)).tolist():
+                raise ValueError(f"q0[{i}] = {q[i]:g} is outside the position limits [{lower[i]:g}, {upper[i]:g}] of "
+                                 f"joint {self.plant.joint_names[i]!r} (joint_limits = 'off' to start there)")
+
+    def set_wrenches(self, wrenches: tuple[LinkWrench, ...]) -> None:
+        """Replace the link wrenches from the next step on (ValueError: unknown frame, too many)."""
+        self.tables.set_wrenches(wrenches)
+
+    @property
+    def wrenches(self) -> tuple[LinkWrench, ...]:
+        return self.tables.wrenches
+
+    def physics_args(self) -> tuple:
+        """The compiled kernels' physics tables (the fused loop's)."""
+        return self.tables.args
+
+    @property
+    def limit_hits(self) -> np.ndarray:
+        """Sub-steps clamped at a position limit per joint, since construction (live array)."""
+        return self.tables.hits[H_POSITION, :self.nv]
+
+    @property
+    def velocity_hits(self) -> np.ndarray:
+        """Sub-steps over a velocity limit per joint, since construction (live array)."""
+        return self.tables.hits[H_VELOCITY, :self.nv]
 
     def set_disturbance(self, disturbance: Disturbance | None) -> None:
         """Replace the external torque tau_d(t) (None: none) from the next step on."""

@@ -16,8 +16,9 @@ from ..jit import njit
 #: columns of the per-joint float table ``geo``
 _AXIS, _ROT, _POS, _MASS, _LEVER, _INERTIA, _ARMATURE, _BODY, _NCOL = 0, 3, 12, 15, 16, 19, 28, 29, 65
 # workspace columns per joint (one preallocated float table: no allocation per call)
-_W_R, _W_P, _W_S, _W_V, _W_C, _W_IA, _W_PA, _W_U, _W_D, _W_UU, _W_A, _W_TMP, _W_X, _W_T, _WCOL = (
-    0, 9, 12, 18, 24, 30, 66, 72, 78, 79, 80, 86, 92, 128, 164)
+# (_W_OR: the joint's world rotation, filled by the ABA only when a world-axes wrench acts)
+_W_R, _W_P, _W_S, _W_V, _W_C, _W_IA, _W_PA, _W_U, _W_D, _W_UU, _W_A, _W_TMP, _W_X, _W_T, _W_OR, _WCOL = (
+    0, 9, 12, 18, 24, 30, 66, 72, 78, 79, 80, 86, 92, 128, 164, 173)
 
 
 @njit
