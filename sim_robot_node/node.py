@@ -4,7 +4,8 @@ Publishes ``/joint_states`` (stamped with sim time; ``effort`` = the torque appl
 that ended at this state), ``/clock`` and ``~/disturbance`` (``effort`` = the external torque at
 the state's time; these two only while subscribed), serialized by hand from preallocated buffers;
 takes the effort commands of :mod:`.commands` (the stamped one while a stamped publisher exists,
-else the plain ros2_control one), run-time efforts (:mod:`.efforts`) and ``~/reset``
+else the plain ros2_control one), run-time efforts (:mod:`.efforts`), link wrenches
+(``~/apply_link_wrench``, published back on ``~/link_wrenches``: :mod:`.wrenches`) and ``~/reset``
 (std_srvs/Trigger: back to q0, dq0, t = 0, run-time efforts cleared) and ``~/pause``
 (std_srvs/SetBool).
 
@@ -25,8 +26,8 @@ Modes:
 Faults: a bad command (wrong joints or length, NaN/inf, malformed) is dropped and counted, the last
 valid command stays in effect; two publishers on a command topic are reported (WARN). A diverging
 plant stops the stepping (ERROR until ``~/reset``); a non-finite JointState is never published.
-``/diagnostics`` (1 Hz, ``sim_robot: plant``): counters since start (not reset by ``~/reset``) and
-the loop timing of the last ``diagnostics_window`` (see docs/ros.md#diagnostics).
+``/diagnostics`` (1 Hz, ``sim_robot: plant``): counters since start (not reset by ``~/reset``),
+the loop timing of the last ``diagnostics_window`` and the joint-limit events (:mod:`.limits`).
 """
 from __future__ import annotations
 
@@ -58,6 +59,8 @@ from ptsmc_ros.runtime.parameters import SchemaParameters
 from ptsmc_ros.runtime.process import run_node
 from sim_robot_node.commands import Command, CommandGate, CommandInput
 from sim_robot_node.efforts import MAX_EFFORTS, effort_term
+from sim_robot_node.limits import LimitMonitor
+from sim_robot_node.wrenches import LinkWrenches
 
 #: Reliable like every ROS driver (REP 2003); a deep history so that a recorder that falls
 #: behind for a moment (rclpy stalls of ~0.1 s) loses nothing.
@@ -127,8 +130,11 @@ class SimRobot(Node):
         self.create_subscription(JointTrajectory, "~/apply_joint_effort", self._on_apply_effort, COMMAND_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
+        self.wrenches = LinkWrenches(self, self.stepper, self.stepper.wrenches, self.lock)
+        self.limits = LimitMonitor(self.stepper, self.joint_names, v["diagnostics_window"])
         self.diagnostics = DiagnosticsPublisher(self, "plant", self.robot.label, self._diagnostics)
-        self.outputs = (self._state_out, self._clock_out, self._dist_out, self.diagnostics.output)
+        self.outputs = (self._state_out, self._clock_out, self._dist_out, self.wrenches.output,
+                        self.diagnostics.output)
         if not self.lockstep:
             self._rebase()
         self.get_logger().info(
@@ -149,7 +155,8 @@ class SimRobot(Node):
             self._base = self.config.disturbance(v)
             self._sync_disturbance()
             self.stepper.effort_limit = self.config.effort_limit(v)
-            self.loop_stats.window = v["diagnostics_window"]
+            self.wrenches.set_scripted(self.config.physics(v).wrenches)
+            self.loop_stats.window = self.limits.window = v["diagnostics_window"]
 
     def _sync_disturbance(self) -> None:
         """The stepper integrates the parameter's disturbance itself while no run-time effort is
@@ -223,6 +230,7 @@ class SimRobot(Node):
             return False
         self._tau_applied = applied
         self._counts["steps"] += 1
+        self.limits.after_step()
         if self.finished and not self._finished_logged:
             self._finished_logged = True
             self.get_logger().info(f"duration reached at t = {self.stepper.t:g} s: stepping stopped")
@@ -258,6 +266,7 @@ class SimRobot(Node):
             self._clock_out.send_raw(self._clock_msg.build(sec, nanosec))
         if self._dist_out.subscribed:
             self._dist_out.send_raw(self._dist_msg.build(sec, nanosec, effort=self._disturbance(state.t)))
+        self.wrenches.after_step(state.t)
         self._published_at = time.monotonic()
 
     def _expire_efforts(self) -> None:
@@ -373,6 +382,8 @@ class SimRobot(Node):
             self.stepper.reset(*self.config.initial_state())
             self._runtime.clear()
             self._sync_disturbance()
+            self.wrenches.clear_runtime()
+            self.limits.reset_counts()
             self._tau_applied = np.zeros(self.n)
             self._finished_logged = False
             self.gate.clear()
@@ -438,6 +449,9 @@ class SimRobot(Node):
             level, message = OK, "holding the initial state until the first command"
         else:
             level, message = OK, "paused" if self.paused else "running"
+        limit_message, limit_values = self.limits.status(now)
+        if limit_message and level == OK:
+            level, message = WARN, limit_message
         self._unmatched_reported = unmatched
         source = STAMPED_COMMAND_TOPIC if self._plain_sub is None else COMMAND_TOPIC
         return Status(level, message, {
@@ -451,6 +465,8 @@ class SimRobot(Node):
             **self._counts,
             **self.gate.counts,
             "run-time efforts": len(self._runtime),
+            **limit_values,
+            **self.wrenches.values(),
             "last_drop_reason": self._drop_reason,
             "diverged": self._diverged or "",
         })

@@ -6,7 +6,6 @@ equals the offline one exactly.
 """
 from __future__ import annotations
 
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -14,16 +13,14 @@ import pytest
 
 from ptsmc_core.scenario import PARAMS_DIR, Scenario
 from ptsmc_ros.demo.bag import trace_from_bag
-from support.ros import ENV, PTSMC, REPO
+from support.ros import run_demo
 
 pytestmark = pytest.mark.ros
 
 
 def test_fused_loop_equals_the_recorded_lockstep_run(tmp_path: Path) -> None:
     duration, out = 1.0, tmp_path / "demo"
-    demo = subprocess.run([*PTSMC, "demo", "--scenario", "example4", "--duration", str(duration), "--out", str(out)],
-                          cwd=REPO, env=ENV, capture_output=True, text=True, timeout=180)
-    assert demo.returncode == 0, demo.stdout + demo.stderr
+    run_demo("example4", duration, out)
     trace = trace_from_bag(out / "bag")
     run = Scenario.from_params_file(PARAMS_DIR / "example4.yaml").simulate(duration, controller_time="stamp")
     assert run.metadata["loop"] == "fused"

@@ -26,9 +26,7 @@ from support.ros import (
     CONTROLLER,
     DISCOVERY,
     ENV,
-    PTSMC,
     RELIABLE,
-    REPO,
     SIM,
     Probe,
     expected_torque,
@@ -38,6 +36,7 @@ from support.ros import (
     logs,
     nodes,
     ptsmc_all,
+    run_demo,
     seconds,
     set_one,
 )
@@ -50,9 +49,7 @@ pytestmark = pytest.mark.ros
 def test_lockstep_example4_matches_offline(tmp_path: Path) -> None:
     duration = 2.0
     out = tmp_path / "demo"
-    demo = subprocess.run([*PTSMC, "demo", "--scenario", "example4", "--duration", str(duration), "--out", str(out)],
-                          cwd=REPO, env=ENV, capture_output=True, text=True, timeout=180)
-    assert demo.returncode == 0, demo.stdout + demo.stderr
+    demo = run_demo("example4", duration, out)
     assert "lockstep rate:" in demo.stdout and f"bag:   {out / 'bag'}" in demo.stdout
     assert "node exit codes: {'ptsmc_controller': 0, 'sim_robot': 0}" in demo.stdout
     assert (out / "bag" / "metadata.yaml").is_file() and (out / "tracking.png").is_file()

@@ -48,6 +48,17 @@ UR5_SIM = {
     **_TIMING,
 }
 
+#: Kinova Jaco j2s6s200 (example-robot-data ``kinova``; joints 1, 4, 6 continuous, the others
+#: limited): Theorem 3 holds the home pose (the SRDF pose, joint 3 turned into its limits)
+#: from a start 0.1-0.2 rad off it; nominal inertias +20 %.
+KINOVA_HOME = (1.5707, 2.618, 4.71248531, 3.1415, 2.618, 0.0)
+KINOVA_CONTROLLER = {
+    "robot": "kinova", "robot_inertia_scale": 1.2, "controller": "adaptive", **EXAMPLE3_PARAMS,
+    "lambda0": 0.3, "lambda1": 0.3, "lambda2": 0.1, "reference": "hold", "hold_position": KINOVA_HOME,
+}
+KINOVA_SIM = {"robot": "kinova", "q0": tuple(q + d for q, d in zip(KINOVA_HOME, (0.2, 0.1, -0.1, 0.2, 0.1, -0.2))),
+              **_TIMING}
+
 #: scenario -> (title, controller values, sim values)
 SCENARIOS: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
     "example3": (
@@ -75,6 +86,12 @@ SCENARIOS: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
         "UR5 (example-robot-data): Theorem 3, nominal inertias +20 %, sine reference, sine disturbance",
         UR5_CONTROLLER,
         UR5_SIM,
+    ),
+    "kinova": (
+        "Kinova j2s6s200 (example-robot-data; continuous joints 1, 4, 6): Theorem 3 holds the home pose, "
+        "nominal inertias +20 %",
+        KINOVA_CONTROLLER,
+        KINOVA_SIM,
     ),
 }
 
