@@ -9,9 +9,10 @@ continuous joint's angle, ``robots.coordinates``).
 
 Conventions follow Pinocchio: spatial vectors are (linear; angular) in the joint frame,
 ``liMi = jointPlacement * joint motion``, rotor inertia ``armature`` added to the
-articulated inertia of its joint, gravity ``model.gravity``, external forces ``fext`` subtracted
-from the bias forces (as ``pinocchio.aba(model, data, q, v, tau, fext)``); the spatial pieces it
-shares with the inverse dynamics (RNEA) are in :mod:`.spatial`. The joint physics of
+articulated inertia of its joint, gravity ``model.gravity``; external forces ``fext`` enter as
+their joint torques J^T fext (the same accelerations as ``pinocchio.aba(model, data, q, v, tau,
+fext)``, which subtracts them from the bias forces, and an ABA untouched where none acts); the
+spatial pieces it shares with the inverse dynamics (RNEA) are in :mod:`.spatial`. The joint physics of
 :mod:`.physics` (damping and friction at each stage, link wrenches, the end-of-sub-step stops)
 are applied by the RK4 step from its ``phys`` tables, in the order of the reference engine
 (``sim.plant``). ``tests/test_compiled.py`` and ``tests/test_physics.py`` check ABA and RNEA against
@@ -36,6 +37,12 @@ from .physics import (
     H_POSITION,
     H_VELOCITY,
     N_FLAGS,
+    N_PROWS,
+    P_DAMPING,
+    P_FRICTION,
+    P_LOWER,
+    P_UPPER,
+    P_VLIM,
     W_F,
     W_JOINT,
     W_N,
@@ -71,6 +78,7 @@ from .spatial import (
     _W_X,
     _WCOL,
     _fill_body_inertias,
+    _force_to_parent,
     _inertia_force,
     _joint_kinematics,
     _load_body_inertia,
@@ -146,8 +154,10 @@ class CompiledTree:
         """ddq = ABA(q, v, tau, fext) (as ``pinocchio.aba``); ``wrenches``: a wrench table of
         :class:`~.physics.PhysicsTables` (those active at ``t`` act), or None."""
         out = np.empty(self.nv)
-        _aba(self.geo, self.ints, self.gravity, np.asarray(q, float), np.asarray(v, float),
-             np.asarray(tau, float), out, self._work, _NO_WRENCHES if wrenches is None else wrenches, float(t))
+        q, tau = np.asarray(q, float), np.array(tau, float)
+        if wrenches is not None:
+            _wrench_torques(self.geo, self.ints, q, wrenches, float(t), self._work, tau)
+        _aba(self.geo, self.ints, self.gravity, q, np.asarray(v, float), tau, out, self._work)
         return out
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -170,8 +180,9 @@ class CompiledTree:
                 sines = self._no_sines
         else:
             sines = _NO_SINES
+        pint, pflt, wrenches = self.no_physics if phys is None else phys
         return _rk4(self.geo, self.ints, self.gravity, q, v, tau, float(h), int(n_sub), self._work,
-                    float(t0), d, sines, use_sines, self.no_physics if phys is None else phys)
+                    float(t0), d, sines, use_sines, pint, pflt, wrenches)
 
 
 _NO_VALUES = np.zeros((0, 0))
@@ -180,10 +191,10 @@ _NO_WRENCHES = np.zeros((0, W_NCOL))
 
 
 def no_physics(n: int) -> tuple:
-    """Kernel tables that model nothing beyond rigid-body dynamics (the types of ``PhysicsTables.kernel_args``)."""
-    zeros = np.zeros(n)
-    return (np.zeros(N_FLAGS, dtype=np.int64), zeros, zeros, zeros, zeros, zeros, np.ones(1), _NO_WRENCHES,
-            np.zeros((2, n + 1), dtype=np.int64))
+    """Kernel tables that model nothing beyond rigid-body dynamics (as ``PhysicsTables.kernel_args``)."""
+    pflt = np.zeros(N_PROWS * n + 1)
+    pflt[-1] = 1.0
+    return np.zeros(N_FLAGS + 2 * (n + 1), dtype=np.int64), pflt, _NO_WRENCHES
 
 
 def sine_values(table: np.ndarray, times: np.ndarray) -> np.ndarray:
@@ -211,15 +222,9 @@ def _sines(table, t, tau, out):
 
 
 @njit
-def _aba(geo, ints, gravity, q, v, tau, ddq, w, wrenches, t):
-    """ddq = ABA(q, v, tau, fext); ``w``: (njoints, _WCOL) workspace; ``wrenches``: a wrench table
-    (``physics.W_*`` columns; the rows with t_start <= t < t_end act)."""
+def _aba(geo, ints, gravity, q, v, tau, ddq, w):
+    """ddq = ABA(q, v, tau); ``w``: (njoints, _WCOL) workspace."""
     nj = geo.shape[0]
-    nw = wrenches.shape[0]
-    world = False
-    for k in range(nw):
-        if wrenches[k, W_WORLD] != 0.0:
-            world = True
     # pass 1: kinematics, rigid-body inertias (as IA) and bias forces (as pA)
     for j in range(nj):
         g = geo[j]
@@ -228,10 +233,6 @@ def _aba(geo, ints, gravity, q, v, tau, ddq, w, wrenches, t):
         _joint_kinematics(g, wj, w[parent], kind, q[iv], v[iv], parent >= 0)
         _load_body_inertia(g, wj)
         _inertia_force(wj, _W_V, _W_PA)  # bias force pA = v x* (I v)
-        if world:
-            _world_rotation(wj, w[parent], parent >= 0)
-    if nw > 0:
-        _subtract_wrenches(w, wrenches, t)
     # pass 2: articulated inertias and bias forces, leaves to root
     for j in range(nj - 1, -1, -1):
         wj = w[j]
@@ -302,9 +303,28 @@ def _world_rotation(wj, wp, has_parent):
 
 
 @njit
-def _subtract_wrenches(w, wrenches, t):
-    """pA_j -= fext_j for every wrench active at ``t`` (Pinocchio's ABA with fext): in joint j's
-    frame, f = oR_j^T F (world axes) or the stored f (local axes), n likewise, plus p x f."""
+def _wrench_torques(geo, ints, q, wrenches, t, w, tau):
+    """tau += J^T fext: the joint torques of the wrenches active at ``t`` (t_start <= t < t_end) at
+    configuration q - what Pinocchio's ABA with ``fext`` adds through the bias forces. Each wrench
+    in its joint's frame (world axes: f = oR_j^T F, n = oR_j^T T + p x f; local: stored so), the
+    forces summed from the leaves to the root (F_parent += liMi . F_j), tau_j += S_j^T F_j.
+    ``w``: the workspace (the ABA that follows overwrites it)."""
+    nj = geo.shape[0]
+    world = active = False
+    for k in range(wrenches.shape[0]):
+        if wrenches[k, W_T0] <= t < wrenches[k, W_T1]:
+            active = True
+            world = world or wrenches[k, W_WORLD] != 0.0
+    if not active:
+        return
+    for j in range(nj):
+        wj = w[j]
+        parent = ints[j, 0]
+        _joint_kinematics(geo[j], wj, w[parent], ints[j, 1], q[ints[j, 2]], 0.0, parent >= 0)
+        if world:
+            _world_rotation(wj, w[parent], parent >= 0)
+        for r in range(6):
+            wj[_W_PA + r] = 0.0
     for k in range(wrenches.shape[0]):
         row = wrenches[k]
         if not (row[W_T0] <= t < row[W_T1]):
@@ -322,12 +342,20 @@ def _subtract_wrenches(w, wrenches, t):
             n0 += p1 * f2 - p2 * f1
             n1 += p2 * f0 - p0 * f2
             n2 += p0 * f1 - p1 * f0
-        wj[_W_PA] -= f0
-        wj[_W_PA + 1] -= f1
-        wj[_W_PA + 2] -= f2
-        wj[_W_PA + 3] -= n0
-        wj[_W_PA + 4] -= n1
-        wj[_W_PA + 5] -= n2
+        wj[_W_PA] += f0
+        wj[_W_PA + 1] += f1
+        wj[_W_PA + 2] += f2
+        wj[_W_PA + 3] += n0
+        wj[_W_PA + 4] += n1
+        wj[_W_PA + 5] += n2
+    for j in range(nj - 1, -1, -1):
+        wj = w[j]
+        acc = 0.0
+        for r in range(6):
+            acc += wj[_W_S + r] * wj[_W_PA + r]
+        tau[ints[j, 2]] += acc
+        if ints[j, 0] >= 0:
+            _force_to_parent(wj, _W_PA, w[ints[j, 0]], _W_PA)
 
 
 @njit
@@ -372,71 +400,77 @@ def _add_to_parent(wj, wp):
 
 
 @njit
-def _rk4(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sines, phys):
+def _rk4(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sines, pint, pflt, wrenches):
     """Classical RK4, the same formulas and order as ``sim.plant._rk4_arrays``; returns new
     (q, v) arrays (:func:`_rk4_into` with fresh scratch)."""
     n = q.shape[0]
     qn = np.empty(n)
     vn = np.empty(n)
-    _rk4_into(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sines, np.empty((14, n)), qn, vn, phys)
+    _rk4_into(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sines, np.empty((14, n)), qn, vn,
+              pint, pflt, wrenches)
     return qn, vn
 
 
 @njit
-def _stage(geo, ints, gravity, q, v, u, a, w, t, phys, ue):
-    """a = ABA(q, v, u + joint torques, link wrenches at t): the right-hand side at one RK stage
-    (``ue``: scratch for the torque with damping and friction)."""
-    flags, damping, friction, eps, wrenches = phys[0], phys[4], phys[5], phys[6][0], phys[7]
-    if flags[F_DAMPING] != 0 or flags[F_FRICTION] != 0:
-        for i in range(u.shape[0]):  # u - b v - f tanh(v / eps), as PhysicsTables.joint_torque
-            ue[i] = u[i] + (-(damping[i] * v[i]) - friction[i] * math.tanh(v[i] / eps))
-        _aba(geo, ints, gravity, q, v, ue, a, w, wrenches, t)
-    else:
-        _aba(geo, ints, gravity, q, v, u, a, w, wrenches, t)
+def _stage_torque(geo, ints, q, v, u, t, w, pflt, joint, wrenches, ue):
+    """ue = the torque of one RK stage with the joint physics: u - b v - f tanh(v / eps)
+    (``joint``: as ``PhysicsTables.joint_torque``) + J^T fext(t)."""
+    n = u.shape[0]
+    eps = pflt[N_PROWS * n]
+    for i in range(n):
+        ue[i] = u[i]
+        if joint:
+            ue[i] += -(pflt[P_DAMPING * n + i] * v[i]) - pflt[P_FRICTION * n + i] * math.tanh(v[i] / eps)
+    if wrenches.shape[0] > 0:
+        _wrench_torques(geo, ints, q, wrenches, t, w, ue)
 
 
 @njit
-def _stops(qn, vn, phys):
+def _stops(qn, vn, pint, pflt):
     """The end-of-sub-step stops (as ``PhysicsTables.stops``): q clamped into [lower, upper] and
     the velocity into the limit cancelled; then |v| over the velocity limit counted (enforce: clamped)."""
-    flags, lower, upper, vlim, hits = phys[0], phys[1], phys[2], phys[3], phys[8]
     n = qn.shape[0]
-    if flags[F_LIMITS] != 0:
+    pos, vel = N_FLAGS + H_POSITION * (n + 1), N_FLAGS + H_VELOCITY * (n + 1)  # the counters' rows
+    if pint[F_LIMITS] != 0:
         for i in range(n):
-            x = qn[i]
-            if x < lower[i]:
-                qn[i] = lower[i]
+            x, lo, hi = qn[i], pflt[P_LOWER * n + i], pflt[P_UPPER * n + i]
+            if x < lo:
+                qn[i] = lo
                 if vn[i] < 0.0:
                     vn[i] = 0.0
-                hits[H_POSITION, i] += 1
-                hits[H_POSITION, n] += 1
-            elif x > upper[i]:
-                qn[i] = upper[i]
+                pint[pos + i] += 1
+                pint[pos + n] += 1
+            elif x > hi:
+                qn[i] = hi
                 if vn[i] > 0.0:
                     vn[i] = 0.0
-                hits[H_POSITION, i] += 1
-                hits[H_POSITION, n] += 1
-    if flags[F_VEL_REPORT] != 0 or flags[F_VEL_ENFORCE] != 0:
+                pint[pos + i] += 1
+                pint[pos + n] += 1
+    if pint[F_VEL_REPORT] != 0 or pint[F_VEL_ENFORCE] != 0:
         for i in range(n):
-            x = vn[i]
-            if abs(x) > vlim[i]:
-                if flags[F_VEL_ENFORCE] != 0:
-                    vn[i] = -vlim[i] if x < 0.0 else vlim[i]
-                hits[H_VELOCITY, i] += 1
-                hits[H_VELOCITY, n] += 1
+            x, lim = vn[i], pflt[P_VLIM * n + i]
+            if abs(x) > lim:
+                if pint[F_VEL_ENFORCE] != 0:
+                    vn[i] = -lim if x < 0.0 else lim
+                pint[vel + i] += 1
+                pint[vel + n] += 1
 
 
 @njit
-def _rk4_into(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sines, s, qn, vn, phys):
+def _rk4_into(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sines, s, qn, vn, pint, pflt, wrenches):
     """:func:`_rk4` into ``qn``, ``vn`` with the (14, n) scratch ``s`` (no allocation); element by
-    element the same operations as the array expressions of ``sim.plant._rk4_arrays``. The
-    stage times (for the link wrenches) are t, t + h/2, t + h of each sub-step, t = t0 + j h."""
+    element the same operations as the array expressions of ``sim.plant._rk4_arrays``. The joint
+    physics (``PhysicsTables.kernel_args``: ``pint``, ``pflt``, ``wrenches``): damping and friction
+    added to the torque and the wrenches acting at the stage times t, t + h/2, t + h of each
+    sub-step (t = t0 + j h), the stops after each sub-step."""
     half = 0.5 * h
     sixth = h / 6.0
     n = q.shape[0]
     a1, a2, a3, a4, u1, u2, u4 = s[0], s[1], s[2], s[3], s[4], s[5], s[6]
     q2, v2, q3, v3, q4, v4, ue = s[7], s[8], s[9], s[10], s[11], s[12], s[13]
-    stops = phys[0][F_LIMITS] != 0 or phys[0][F_VEL_REPORT] != 0 or phys[0][F_VEL_ENFORCE] != 0
+    joint = pint[F_DAMPING] != 0 or pint[F_FRICTION] != 0
+    extra = joint or wrenches.shape[0] > 0  # else the rigid-body step, operation for operation
+    stops = pint[F_LIMITS] != 0 or pint[F_VEL_REPORT] != 0 or pint[F_VEL_ENFORCE] != 0
     for i in range(n):
         qn[i] = q[i]
         vn[i] = v[i]
@@ -454,21 +488,37 @@ def _rk4_into(geo, ints, gravity, q, v, tau, h, n_sub, w, t0, d, sines, use_sine
                 u1[i] = tau[i] + d[2 * j, i]
                 u2[i] = tau[i] + d[2 * j + 1, i]
                 u4[i] = tau[i] + d[2 * j + 2, i]
-        _stage(geo, ints, gravity, qn, vn, u1, a1, w, t, phys, ue)
+        if extra:
+            _stage_torque(geo, ints, qn, vn, u1, t, w, pflt, joint, wrenches, ue)
+            _aba(geo, ints, gravity, qn, vn, ue, a1, w)
+        else:
+            _aba(geo, ints, gravity, qn, vn, u1, a1, w)
         for i in range(n):
             q2[i] = qn[i] + half * vn[i]
             v2[i] = vn[i] + half * a1[i]
-        _stage(geo, ints, gravity, q2, v2, u2, a2, w, t + half, phys, ue)
+        if extra:
+            _stage_torque(geo, ints, q2, v2, u2, t + half, w, pflt, joint, wrenches, ue)
+            _aba(geo, ints, gravity, q2, v2, ue, a2, w)
+        else:
+            _aba(geo, ints, gravity, q2, v2, u2, a2, w)
         for i in range(n):
             q3[i] = qn[i] + half * v2[i]
             v3[i] = vn[i] + half * a2[i]
-        _stage(geo, ints, gravity, q3, v3, u2, a3, w, t + half, phys, ue)
+        if extra:
+            _stage_torque(geo, ints, q3, v3, u2, t + half, w, pflt, joint, wrenches, ue)
+            _aba(geo, ints, gravity, q3, v3, ue, a3, w)
+        else:
+            _aba(geo, ints, gravity, q3, v3, u2, a3, w)
         for i in range(n):
             q4[i] = qn[i] + h * v3[i]
             v4[i] = vn[i] + h * a3[i]
-        _stage(geo, ints, gravity, q4, v4, u4, a4, w, t + h, phys, ue)
+        if extra:
+            _stage_torque(geo, ints, q4, v4, u4, t + h, w, pflt, joint, wrenches, ue)
+            _aba(geo, ints, gravity, q4, v4, ue, a4, w)
+        else:
+            _aba(geo, ints, gravity, q4, v4, u4, a4, w)
         for i in range(n):
             qn[i] = qn[i] + sixth * (vn[i] + 2.0 * (v2[i] + v3[i]) + v4[i])
             vn[i] = vn[i] + sixth * (a1[i] + 2.0 * (a2[i] + a3[i]) + a4[i])
         if stops:
-            _stops(qn, vn, phys)
+            _stops(qn, vn, pint, pflt)

@@ -120,7 +120,7 @@ def fused_loop(plan: FusionPlan, stepper: PlantStepper, controller: RobotControl
             k0, k1, n_steps, stepper.dt, stepper.t0, stamp, log_every, plan.plant, plan.sines, plan.p_lim,
             stepper.n_sub, law.law, plan.nominal, law.gains, law.b_init, law.par, law.cv, law.limit,
             plan.ref_kind, plan.ref_exp, plan.ref_sine, q, v, law.b_hat, law.rate, law.t_prev, x, out, tau_c,
-            tau_a, rbuf, scratch, logs, counters, stepper.physics_args())
+            tau_a, rbuf, scratch, logs, counters, *stepper.physics_args())
         k0 = k1
         if progress is not None and status == fk.RUNNING:
             progress(min(k0, n_steps) / n_steps)

@@ -63,7 +63,7 @@ def _finite(x) -> bool:
 @njit
 def fused_steps(k0, k1, n_steps, dt, t0, stamp, log_every, plant, sines, p_lim, n_sub,
                 law, nominal, gains, b_init, par, cv, c_lim, ref_kind, ref_exp, ref_sine,
-                q, v, b_hat, rate, t_prev, x, out, tau_c, tau_a, rbuf, scratch, logs, counters, phys):
+                q, v, b_hat, rate, t_prev, x, out, tau_c, tau_a, rbuf, scratch, logs, counters, pint, pflt, wrenches):
     """Control steps k0 <= k < k1 (k = n_steps: the last sample, logged, not advanced).
 
     ``plant``/``nominal``: (geo, ints, gravity, workspace) of the true and nominal trees;
@@ -72,8 +72,8 @@ def fused_steps(k0, k1, n_steps, dt, t0, stamp, log_every, plant, sines, p_lim, 
     b2) or THEOREM3 (``b_hat``, ``b_init``, ``rate``, ``par`` as the adaptive controller's);
     ``t_prev``: [time of the previous update, 1 if there was one]. ``q``, ``v``, ``b_hat``,
     ``rate``, ``t_prev`` are updated in place; ``out``, ``tau_c`` keep the last update's
-    kernel rows and torque; ``scratch``: (16, n) for the RK4 step; ``phys``: the plant's joint
-    physics tables (``PhysicsTables.kernel_args()``, counters updated in place). ``logs``: (t, q, dq, ref,
+    kernel rows and torque; ``scratch``: (16, n) for the RK4 step; ``pint``, ``pflt``, ``wrenches``:
+    the plant's joint physics (``PhysicsTables.kernel_args()``, counters updated in place). ``logs``: (t, q, dq, ref,
     tau_cmd, tau, out rows, clamped, saturated) arrays, filled from row ``counters[NEXT_LOG]`` on. Returns a status:
     RUNNING (k1 reached), FINISHED, BAD_TORQUE or DIVERGED (at ``counters[FAIL_STEP]``).
     """
@@ -131,7 +131,7 @@ def fused_steps(k0, k1, n_steps, dt, t0, stamp, log_every, plant, sines, p_lim, 
         counters[N_CLAMPED] += clamped
         qn, vn = scratch[14], scratch[15]
         _rk4_into(geo, ints, gravity, q, v, tau_a, h, n_sub, work, t, _NO_VALUES, sines, True, scratch[:14], qn, vn,
-                  phys)
+                  pint, pflt, wrenches)
         if not (_finite(qn) and _finite(vn)):
             counters[FAIL_STEP] = k
             return DIVERGED

@@ -43,6 +43,8 @@ F_LIMITS, F_VEL_REPORT, F_VEL_ENFORCE, F_DAMPING, F_FRICTION, N_FLAGS = range(6)
 W_JOINT, W_WORLD, W_T0, W_T1, W_F, W_N, W_P, W_NCOL = 0, 1, 2, 3, 4, 7, 10, 13
 #: rows of ``hits``: sub-steps clamped at a position limit, sub-steps over a velocity limit
 H_POSITION, H_VELOCITY = 0, 1
+#: rows of the float table ``pflt`` (each n long; then friction_velocity)
+P_LOWER, P_UPPER, P_VLIM, P_DAMPING, P_FRICTION, N_PROWS = range(6)
 
 
 def _vector3(value, what: str) -> tuple[float, float, float]:
@@ -157,17 +159,23 @@ class PhysicsTables:
         self.plant = plant
         n = plant.nv
         self.physics = physics
+        # the kernels read two flat arrays (few arguments: cheap calls); the attributes are views
+        self.pflt = np.zeros(N_PROWS * n + 1)
+        self.pint = np.zeros(N_FLAGS + 2 * (n + 1), dtype=np.int64)
+        rows = self.pflt[:N_PROWS * n].reshape(N_PROWS, n)
+        self.lower, self.upper, self.vlim, self.damping, self.friction = (rows[r] for r in range(N_PROWS))
+        self.fpar = self.pflt[N_PROWS * n:]
+        self.flags = self.pint[:N_FLAGS]
+        self.hits = self.pint[N_FLAGS:].reshape(2, n + 1)  #: per joint, last column: all joints
         lower, upper = plant.position_limits
-        self.lower, self.upper = np.array(lower, dtype=float), np.array(upper, dtype=float)
-        self.vlim = np.array(plant.velocity_limit, dtype=float)
-        self.damping = physics.damping_scale * plant.damping
-        self.friction = physics.friction_scale * plant.friction
+        self.lower[:], self.upper[:], self.vlim[:] = lower, upper, plant.velocity_limit
+        self.damping[:] = physics.damping_scale * plant.damping
+        self.friction[:] = physics.friction_scale * plant.friction
         if not (np.all(np.isfinite(self.damping) & (self.damping >= 0.0))
                 and np.all(np.isfinite(self.friction) & (self.friction >= 0.0))):
             raise ValueError(f"{plant.name}: damping {plant.damping.tolist()} and friction "
                              f"{plant.friction.tolist()} must be finite and >= 0")
-        self.fpar = np.array([physics.friction_velocity])
-        self.flags = np.zeros(N_FLAGS, dtype=np.int64)
+        self.fpar[0] = physics.friction_velocity
         limited = bool(np.any(np.isfinite(self.lower) | np.isfinite(self.upper)))
         self.flags[F_LIMITS] = physics.joint_limits == "inelastic" and limited
         has_vlim = bool(np.any(np.isfinite(self.vlim)))
@@ -175,7 +183,6 @@ class PhysicsTables:
         self.flags[F_VEL_ENFORCE] = physics.velocity_limits == "enforce" and has_vlim
         self.flags[F_DAMPING] = bool(np.any(self.damping > 0.0))
         self.flags[F_FRICTION] = bool(np.any(self.friction > 0.0))
-        self.hits = np.zeros((2, n + 1), dtype=np.int64)  #: per joint, last column: all joints
         self._frames: dict[str, FrameRef] = {}
         self.set_wrenches(physics.wrenches)
 
@@ -214,9 +221,9 @@ class PhysicsTables:
         return bool(self.flags.any()) or self.wrench_table.shape[0] > 0
 
     def kernel_args(self) -> tuple:
-        """The tuple the compiled RK4 takes (see ``compiled_plant._rk4_into``)."""
-        return (self.flags, self.lower, self.upper, self.vlim, self.damping, self.friction, self.fpar,
-                self.wrench_table, self.hits)
+        """What the compiled RK4 takes (``compiled_plant._rk4_into``): the int table (flags, then the
+        counters), the float table (``P_*`` rows, then friction_velocity), the wrench table."""
+        return (self.pint, self.pflt, self.wrench_table)
 
     # -- the reference engine's terms (numpy / Pinocchio) ------------------------------------------
     def joint_torque(self, v: np.ndarray) -> np.ndarray | None:
