@@ -209,3 +209,30 @@ def test_kinova_lockstep_equals_offline(tmp_path: Path) -> None:
     assert np.array_equal(trace.q, run.q) and np.array_equal(trace.tau, run.tau_cmd)
     e = np.abs(run.e)
     assert e[0].max() == pytest.approx(0.2) and e[-1].max() < 0.2 * e[0].max()
+
+
+def test_link_wrench_parameter_set_live(probe: Probe, tmp_path: Path) -> None:
+    """``ptsmc param set`` of ``link_wrench`` on the running sim: an unknown frame is refused with
+    the reason (the old value stays); a valid one acts from the next step on and is published on
+    ``~/link_wrenches``."""
+    published: list[WrenchStamped] = []
+    probe.node.create_subscription(WrenchStamped, f"{SIM}/link_wrenches", published.append, OUT_QOS)
+    probe.watch_states()
+    realtime = ("mode:=realtime", "real_time_factor:=0.5", "command_timeout:=5.0")
+    with nodes(("sim_robot_node", "example4", realtime), log_dir=tmp_path) as procs:
+        def stepping() -> bool:
+            probe.send([0.0, 0.0])
+            return probe.spin_until(lambda: len(probe.states) > 20, 0.3)
+        assert probe.spin_until(stepping, 2 * DISCOVERY), logs(procs)
+        wait = ["--timeout", str(DISCOVERY)]
+        bad = ptsmc("param", "set", SIM, "link_wrench", "['{frame: tool9, force: [0.0, 1.0, 0.0]}']", *wait)
+        assert bad.returncode == 1 and bad.stderr.startswith("Setting parameter failed: link_wrench frame 'tool9': "
+                                                             "unknown frame 'tool9'"), bad
+        good = ptsmc("param", "set", SIM, "link_wrench", "['{frame: link2, force: [0.0, -5.0, 0.0], axes: world}']",
+                     *wait)
+        assert good.returncode == 0 and "Set parameter successful" in good.stdout, good
+        assert probe.spin_until(lambda: any(m.header.frame_id == "link2@world" for m in published)
+                                or not stepping(), 10.0), (published, logs(procs))
+        msg = next(m for m in published if m.header.frame_id == "link2@world")
+        assert (msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z) == (0.0, -5.0, 0.0)
+        assert interrupt(procs) == {"sim_robot_node": 0}, logs(procs)

@@ -31,6 +31,12 @@ pytestmark = pytest.mark.ros
 NODES = {"ptsmc_controller": "ptsmc_controller", "sim_robot_node": "sim_robot"}  # executable -> node name
 EXAMPLE = str(PARAMS_DIR / "example3.yaml")
 
+URDF = """<robot name="one"><link name="base"/><link name="arm"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>
+<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+<joint name="hinge" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+<limit {limits} effort="10" velocity="1"/></joint></robot>
+"""
+
 #: params files written into the module's temporary directory: name -> text
 FILES = {
     "bad_yaml.yaml": "ptsmc_controller:\n  ros__parameters:\n    Tc1: [1.0,\n",
@@ -44,6 +50,15 @@ FILES = {
                         "sim_robot:\n  ros__parameters:\n    disturbance: ['sine: {amplitude: .nan, omega: 1.0}']\n"),
     "long_value.yaml": ("ptsmc_controller:\n  ros__parameters:\n    robot: " + "x" * 3000 + "\n"
                         "sim_robot:\n  ros__parameters:\n    robot: " + "x" * 3000 + "\n"),
+    # the plant's joint physics (sim only)
+    "unknown_wrench_frame.yaml": ("sim_robot:\n  ros__parameters:\n    link_wrench: ['{frame: tool9, force: [1.0, "
+                                  "0.0, 0.0]}']\n"),
+    "nan_wrench.yaml": "sim_robot:\n  ros__parameters:\n    link_wrench: ['{frame: link2, force: [1.0, .nan, 0.0]}']\n",
+    "q0_outside_limits.yaml": ("sim_robot:\n  ros__parameters:\n    robot: ur5\n"
+                               "    q0: [0.0, 0.0, 4.0, 0.0, 0.0, 0.0]\n"),
+    # URDF files (``{dir}`` in an override is the directory of these files)
+    "swapped_limits.urdf": URDF.format(limits='lower="1.0" upper="-1.0"'),
+    "nan_limit.urdf": URDF.format(limits='lower="nan" upper="1.0"'),
 }
 
 
@@ -123,6 +138,19 @@ CASES: dict[str, dict[str, Run]] = {
     "long_reason_is_cut": both("long_value.yaml", (), "robot = 'xxxxxxxx", "xxx..."),
     "missing_file": both("missing.yaml", (),
                          "params file '{dir}/missing.yaml' cannot be read: No such file or directory"),
+    # malformed URDF limits: refused, the URDF parser's own lines included in the one line
+    "swapped_urdf_limits": both(EXAMPLE, ("robot:={dir}/swapped_limits.urdf",),
+                                "robot = '{dir}/swapped_limits.urdf': one: joint 'hinge' has the position limits "
+                                "[1, -1]: a limit must be a number and lower <= upper"),
+    "nan_urdf_limit": both(EXAMPLE, ("robot:={dir}/nan_limit.urdf",),
+                           "robot = '{dir}/nan_limit.urdf': The file {dir}/nan_limit.urdf does not contain a valid "
+                           "URDF model. (joint [hinge]: lower value (nan) is not a valid float)"),
+    "unknown_wrench_frame": {"sim_robot_node": Run("unknown_wrench_frame.yaml", (), (
+        "link_wrench frame 'tool9': unknown frame 'tool9'; the model's links: ['link1', 'link2']",))},
+    "nan_wrench": {"sim_robot_node": Run("nan_wrench.yaml", (), (
+        "link_wrench entry '{frame: link2, force: [1.0, .nan, 0.0]}': force[1] = nan must be finite",))},
+    "q0_outside_limits": {"sim_robot_node": Run("q0_outside_limits.yaml", (), (
+        "q0[2] = 4 is outside the position limits [-3.14159, 3.14159] of joint 'elbow_joint'",))},
 }
 
 
@@ -143,7 +171,7 @@ def outcomes(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], 
         for exe, run in runs.items():
             params = run.params if run.params == EXAMPLE else str(directory / run.params)
             argv = [str(BIN / exe), "--ros-args", "--params-file", params,
-                    *(arg for o in run.overrides for arg in ("-p", o))]
+                    *(arg for o in run.overrides for arg in ("-p", o.replace("{dir}", str(directory))))]
             procs[case, exe] = subprocess.Popen(argv, cwd=REPO, env=ENV, text=True, stdout=subprocess.PIPE,
                                                 stderr=subprocess.PIPE)
     results = {}
@@ -166,8 +194,7 @@ def outcomes(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], 
     return results
 
 
-@pytest.mark.parametrize("exe", sorted(NODES))
-@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize(("case", "exe"), [(case, exe) for case in sorted(CASES) for exe in sorted(CASES[case])])
 def test_invalid_configuration_exits_with_one_line(outcomes, case: str, exe: str) -> None:
     outcome, directory = outcomes[case, exe]
     prefix = f"{NODES[exe]}: invalid configuration: "
