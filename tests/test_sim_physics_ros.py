@@ -115,12 +115,13 @@ class GravityHold:
 
 
 def test_link_wrench_over_ros_acts_is_published_and_replays_offline(probe: Probe, tmp_path: Path) -> None:
-    """ur5 in lockstep (its params file: sine disturbance), the probe holding it with G(q). Paused,
-    a world-axes wrench of -50 N (z) on tool0 is applied with ``ptsmc topic pub`` and published back on
-    ``~/link_wrenches``; resumed for 0.1 s; paused, a zero wrench removes it. Replaying the
-    recorded torques offline with the wrench set and removed at the published stamps reproduces
-    every recorded state bit for bit; without the wrench it does not. An unknown frame and a NaN
-    wrench are refused in one line each and counted."""
+    """ur5 in lockstep (its params file: sine disturbance; plus a scripted ``link_wrench`` of 20 N on
+    forearm_link over [0.0505, 0.1505) s), the probe holding it with G(q). Paused, a world-axes wrench of
+    -50 N (z) on tool0 is applied with ``ptsmc topic pub`` and published back on ``~/link_wrenches``;
+    resumed for 0.1 s; paused, a zero wrench removes it. Replaying the recorded torques offline
+    (the same sim configuration, so the scripted wrench too) with the run-time wrench set and removed
+    at the published stamps reproduces every recorded state bit for bit; without the run-time wrench
+    it does not. An unknown frame and a NaN wrench are refused in one line each and counted."""
     hold = GravityHold(probe)
     published: list[WrenchStamped] = []
     probe.node.create_subscription(WrenchStamped, f"{SIM}/link_wrenches", published.append, OUT_QOS)
@@ -144,8 +145,10 @@ def test_link_wrench_over_ros_acts_is_published_and_replays_offline(probe: Probe
         assert result.returncode == 0, result
         assert probe.spin_until(lambda: len(published) > n, DISCOVERY), published
 
-    with nodes(("sim_robot_node", "ur5", ("duration:=0.4",)), log_dir=tmp_path) as procs:
-        paused_at(0.1)
+    scripted = "{frame: forearm_link, force: [0.0, 20.0, 0.0], t_start: 0.0505, duration: 0.1}"
+    overrides = ("duration:=0.45", f"link_wrench:=['{scripted}']")
+    with nodes(("sim_robot_node", "ur5", overrides), log_dir=tmp_path) as procs:
+        paused_at(0.2)
         wrench(-50.0)
         on = published[-1]
         assert (on.header.frame_id, on.wrench.force.z, on.wrench.torque.x) == ("tool0@world", -50.0, 0.0)
@@ -162,28 +165,32 @@ def test_link_wrench_over_ros_acts_is_published_and_replays_offline(probe: Probe
         status = probe.wait_diagnostics(SIM_STATUS, lambda s: status_values(s)["link wrenches refused"] == "2")
         assert status_values(status)["link wrenches acting"] == ""
         resume()
-        assert probe.spin_until(lambda: hold.t >= 0.4 - 1e-9, 30.0), hold.t
+        assert probe.spin_until(lambda: hold.t >= 0.45 - 1e-9, 30.0), hold.t
         probe.spin_until(lambda: False, 0.2)
         assert interrupt(procs) == {"sim_robot_node": 0}, logs(procs)
     log = procs[0].log.read_text()
     assert "rejected ~/apply_link_wrench: link_wrench" not in log
     assert "rejected ~/apply_link_wrench: unknown frame 'tool9'; the model's links: ['shoulder_link'" in log
     assert "rejected ~/apply_link_wrench: non-finite wrench [0.0, 0.0, nan, 0.0, 0.0, 0.0] for frame 'tool0'" in log
-    assert len(published) == 2  # on and off: nothing per step
+    # on and off of each: nothing per step; the scripted one at the first states at/after its edges
+    assert [(m.header.frame_id, round(seconds(m), 9), m.wrench.force.y) for m in published[:2]] == [
+        ("forearm_link", 0.051, 20.0), ("forearm_link", 0.151, 0.0)]
+    assert len(published) == 4
 
     states = [hold.states[k] for k in sorted(hold.states)]
-    assert len(states) == 401 and seconds(states[-1]) == pytest.approx(0.4)
+    assert len(states) == 451 and seconds(states[-1]) == pytest.approx(0.45)
     _, sim_values = load_params_file(PARAMS_DIR / "ur5.yaml")
 
     def replay(with_wrench: bool) -> np.ndarray:
-        stepper = SimConfig.from_values({**sim_values, "duration": 0.4}).stepper()
+        stepper = SimConfig.from_values({**sim_values, "link_wrench": [scripted]}).stepper()
         out = [np.concatenate([stepper.state.q, stepper.state.dq])]
         for msg in states[1:]:
             ns = round(stepper.t * 1e9)
             if with_wrench and ns == stamp_ns(on):
-                stepper.set_wrenches((LinkWrench("tool0", (0.0, 0.0, -50.0), t_start=stepper.t, axes="world"),))
+                stepper.set_wrenches((*stepper.wrenches,
+                                      LinkWrench("tool0", (0.0, 0.0, -50.0), t_start=stepper.t, axes="world")))
             if with_wrench and ns == stamp_ns(off):
-                stepper.set_wrenches(())
+                stepper.set_wrenches(stepper.wrenches[:1])
             s = stepper.step(np.array(msg.effort))
             out.append(np.concatenate([s.q, s.dq]))
         return np.array(out)
