@@ -36,7 +36,8 @@ class LimitMonitor:
         self._hits = stepper.tables.hits
         self._last = self._hits.copy()
         self._buckets: deque[tuple[float, np.ndarray, np.ndarray]] = deque(maxlen=MAX_BUCKETS)
-        self._in_contact = np.zeros(n, dtype=bool)
+        self._in_contact = np.zeros(n, dtype=bool)  # clamped during the last period, per joint
+        self._contact = False  # any of them
         self.lower, self.upper = stepper.tables.lower, stepper.tables.upper
         self.stops = bool(stepper.tables.flags[F_LIMITS])
 
@@ -44,12 +45,14 @@ class LimitMonitor:
         """File the events of the period just integrated."""
         hits, last, n = self._hits, self._last, len(self.names)
         if hits[H_POSITION, n] == last[H_POSITION, n] and hits[H_VELOCITY, n] == last[H_VELOCITY, n]:
-            if self._in_contact.any():
+            if self._contact:
                 self._in_contact[:] = False
+                self._contact = False
             return
         diff = hits - last
         last[:] = hits
         self._in_contact = diff[H_POSITION, :n] > 0
+        self._contact = bool(self._in_contact.any())
         now = time.monotonic()
         steps = (diff > 0).astype(np.int64)  # this period touched a limit, per joint (last column: any)
         if self._buckets and now - self._buckets[-1][0] < BUCKET:
@@ -63,6 +66,7 @@ class LimitMonitor:
         """``~/reset``: the window starts afresh (the totals since start are kept)."""
         self._buckets.clear()
         self._in_contact[:] = False
+        self._contact = False
 
     def _window(self, now: float) -> tuple[np.ndarray, np.ndarray]:
         n = len(self.names) + 1

@@ -21,6 +21,8 @@ from ptsmc_core.scenario import (
     make_sim_disturbance,
 )
 from ptsmc_core.scenario.params_yaml import load, node_parameters, scalar
+from ptsmc_core.scenario.wrench import make_link_wrenches
+from ptsmc_core.sim.physics import LinkWrench
 
 LIBC = ctypes.CDLL(None)
 LIBC.strtod.restype = ctypes.c_double
@@ -133,6 +135,30 @@ def test_disturbance_term_without_the_space_after_the_colon() -> None:
     np.testing.assert_array_equal(spaced(0.3), tight(0.3))
     forever = make_sim_disturbance(["step: {t0: 0.0, value: 2.0, duration: .inf}"], 2)
     np.testing.assert_array_equal(forever(1e6), [2.0, 2.0])
+
+
+@pytest.mark.parametrize("spec, error", [
+    ("{frame: link2, force: [1.0, 0.0]}", "force = \\[1.0, 0.0\\] must be a list of 3 numbers"),
+    ("{frame: link2, torque: [0.0, .inf, 0.0]}", "torque\\[1\\] = inf must be finite"),
+    ("{frame: link2, duration: -1.0}", "duration = -1.0 must be >= 0"),
+    ("{frame: link2, axes: body}", "axes = 'body' must be one of local, world"),
+    ("{frame: link2, forse: [0.0, 0.0, 1.0]}", "unknown key\\(s\\) \\['forse'\\]"),
+    ("{force: [0.0, 0.0, 1.0]}", "frame = None must name a link or frame"),
+    ("link2", "must be a mapping"),
+])
+def test_link_wrench_entries_are_checked(spec: str, error: str) -> None:
+    with pytest.raises(ValueError, match=f"^link_wrench entry '.*': {error}"):
+        make_link_wrenches([spec])
+
+
+def test_link_wrench_entries_parse_and_are_bounded() -> None:
+    tight, = make_link_wrenches(["{frame:link2,force:[0.0,-5.0,0.0],axes:world,t_start:0.5,duration:1}"])
+    assert tight == LinkWrench("link2", (0.0, -5.0, 0.0), t_start=0.5, duration=1.0, axes="world")
+    default, = make_link_wrenches(["{frame: link2}"])
+    assert (default.force, default.torque, default.t_start, default.t_end, default.axes) == (
+        (0.0,) * 3, (0.0,) * 3, 0.0, math.inf, "local")
+    with pytest.raises(ValueError, match="link_wrench has 33 entries, at most 32"):
+        make_link_wrenches(["{frame: link2}"] * 33)
 
 
 @pytest.mark.parametrize("spec, error", [

@@ -20,6 +20,8 @@ import yaml
 
 from ..sim.physics import AXES, MAX_WRENCHES, LinkWrench
 
+#: scripted link wrenches at most (the sim node keeps the other half of MAX_WRENCHES for run-time ones)
+MAX_SCRIPTED = MAX_WRENCHES // 2
 KEYS = ("frame", "force", "torque", "t_start", "duration", "axes")
 #: ``key:value`` without the space YAML needs after the colon
 _NO_SPACE = re.compile(r"(\w+):(?=\S)")
@@ -72,8 +74,8 @@ def parse_link_wrench(spec: str) -> LinkWrench:
 
 def make_link_wrenches(entries: Sequence[str]) -> tuple[LinkWrench, ...]:
     """The ``link_wrench`` entries (ValueError naming the bad entry)."""
-    if len(entries) > MAX_WRENCHES:
-        raise ValueError(f"link_wrench has {len(entries)} entries, at most {MAX_WRENCHES}")
+    if len(entries) > MAX_SCRIPTED:
+        raise ValueError(f"link_wrench has {len(entries)} entries, at most {MAX_SCRIPTED}")
     out = []
     for spec in entries:
         try:
