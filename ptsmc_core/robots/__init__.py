@@ -1,7 +1,7 @@
 """Robot models: a Pinocchio-backed RobotModel, the paper's built-in arms, URDF / example-robot-data loaders."""
 
 from .model import RobotModel
-from .registry import ROBOT_NAMES, RobotSpec, build_robot, robot_pair
+from .registry import ROBOT_NAMES, RobotSpec, build_robot, robot_description, robot_pair
 from .rrp import (
     RRP_A_LABEL,
     RRP_B_LABEL,
@@ -59,6 +59,7 @@ __all__ = [
     "example_robot_data_names",
     "from_example_robot_data",
     "from_urdf",
+    "robot_description",
     "robot_pair",
     "rrp_a_closed_form",
     "rrp_b_closed_form",

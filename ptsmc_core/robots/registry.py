@@ -15,7 +15,14 @@ from dataclasses import dataclass, field, fields, replace
 from .model import RobotModel
 from .rrp import RRP_DEFAULT, RRPParams, build_rrp_a, build_rrp_b
 from .two_link import TWO_LINK_NOMINAL, TWO_LINK_TRUE, TwoLinkParams, build_two_link
-from .urdf import configure_model, example_robot_data_names, from_example_robot_data, from_urdf
+from .urdf import (
+    configure_model,
+    example_robot_data_names,
+    example_robot_data_urdf,
+    from_example_robot_data,
+    from_urdf,
+)
+from .urdf_text import lock_joints, movable_joints, to_urdf
 
 _BUILTINS: dict[str, tuple[TwoLinkParams | RRPParams, Callable[..., RobotModel]]] = {
     "two_link": (TWO_LINK_TRUE, build_two_link),
@@ -112,6 +119,31 @@ def build_robot(spec: RobotSpec | str, **overrides) -> RobotModel:
         f"{len(erd_names)} example-robot-data names (ptsmc_core.robots.example_robot_data_names()); "
         "a .urdf path; or URDF XML"
     )
+
+
+def robot_description(spec: RobotSpec | str) -> str:
+    """The URDF of the robot ``spec`` names, as ROS's ``/robot_description`` carries it.
+
+    A built-in robot: written from its model (:func:`~.urdf_text.to_urdf`; its ``params``
+    applied). A URDF string, file or example-robot-data robot: the URDF text itself. In both, a
+    ``joints`` subset is part of the description (the other joints are fixed, at 0); the
+    spec's ``inertia_scale``, ``mass_scale``, ``armature`` and ``effort_limit`` are not: they
+    alter a model built from the description (what a controller reading it applies itself).
+    """
+    spec = RobotSpec(spec) if isinstance(spec, str) else spec
+    plain = replace(spec, inertia_scale=1.0, mass_scale=1.0, armature=None, effort_limit=None)
+    if spec.name in _BUILTINS:
+        return to_urdf(_build_builtin(plain))
+    name = spec.name
+    if "<robot" in name:
+        text = name
+    elif name.endswith(".urdf") or os.path.isfile(name):
+        with open(name, errors="replace") as file:
+            text = file.read()
+    else:
+        text = example_robot_data_urdf(name).read_text(errors="replace")
+    kept = set(build_robot(plain).joint_names)
+    return lock_joints(text, [j for j in movable_joints(text) if j not in kept])
 
 
 def robot_pair(true_spec: RobotSpec | str, nominal_spec: RobotSpec | str) -> tuple[RobotModel, RobotModel]:

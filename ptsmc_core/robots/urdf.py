@@ -15,7 +15,9 @@ defaults in :data:`ERD_LIMIT_DEFAULTS` (effort 5 N m, velocity 10 rad/s, positio
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+import re
+import tempfile
+from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
 
@@ -23,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from .model import ArrayLike, RobotModel
+from .urdf_text import apply_extension, extension
 
 ERD_ROBOTS = ("double_pendulum_simple", "ur5", "panda")
 """The example-robot-data robots this project tests; other fixed-base ERD names also load."""
@@ -116,6 +119,28 @@ def configure_model(
     return RobotModel(model, name, label, effort_limit=effort_limit, home=home_q)
 
 
+def _urdf_parse(build: Callable[[str], pin.Model], source: str) -> pin.Model:
+    """``build(source)`` with the URDF parser's own console output (C-level stderr, several lines
+    with source locations) caught: a failure is one ValueError naming urdfdom's first error."""
+    with tempfile.TemporaryFile(mode="w+b") as caught:
+        saved = os.dup(2)
+        try:
+            os.dup2(caught.fileno(), 2)
+            try:
+                return build(source)
+            except (ValueError, RuntimeError) as exc:
+                failure = exc
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        caught.seek(0)
+        said = caught.read().decode(errors="replace")
+    errors = [m.strip() for m in re.findall(r"Error:\s*(.*)", said)]
+    reason = next((e for e in errors if e and "not initialized" not in e), "")
+    first = str(failure).splitlines()[0] if str(failure) else "invalid URDF"
+    raise ValueError(f"{first.rstrip('.')}: {reason}" if reason else first) from None
+
+
 def from_urdf(
     source: str | os.PathLike,
     *,
@@ -126,16 +151,20 @@ def from_urdf(
     mass_scale: float = 1.0,
     name: str | None = None,
 ) -> RobotModel:
-    """Load a fixed-base robot from a URDF file path or a URDF XML string (detected by ``<robot``)."""
+    """Load a fixed-base robot from a URDF file path or a URDF XML string (detected by ``<robot``);
+    the ``ptsmc`` elements (gravity, rotor inertia; see :mod:`.urdf_text`) apply if present."""
     if isinstance(source, str) and "<robot" in source:
-        model = pin.buildModelFromXML(source)
+        text = source
+        model = _urdf_parse(pin.buildModelFromXML, source)
         default_name = model.name or "urdf_robot"
     else:
         path = Path(source)
         if not path.is_file():
             raise FileNotFoundError(f"URDF file not found: {path}")
-        model = pin.buildModelFromUrdf(str(path))
+        text = path.read_text(errors="replace")
+        model = _urdf_parse(pin.buildModelFromUrdf, str(path))
         default_name = model.name or path.stem
+    apply_extension(model, extension(text))
     name = name or default_name
     return configure_model(
         model,
@@ -157,6 +186,20 @@ def _load_erd(name: str) -> tuple[pin.Model, np.ndarray]:
         raise ValueError(f"unknown example-robot-data robot {name!r}; available: {sorted(erd.ROBOTS)}")
     robot = erd.load(name)
     return robot.model, np.array(robot.q0, dtype=float)
+
+
+def example_robot_data_urdf(name: str) -> Path:
+    """The URDF file that ``example_robot_data.load(name)`` reads (ValueError if it reads none)."""
+    from example_robot_data import robots_loader as loaders
+
+    if name not in loaders.ROBOTS:
+        raise ValueError(f"unknown example-robot-data robot {name!r}")
+    loader = loaders.ROBOTS[name]
+    if not loader.urdf_filename:
+        raise ValueError(f"example-robot-data robot {name!r} is described by SDF, not URDF")
+    relative = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    base = loader.model_path or loaders.getModelPath(relative)
+    return Path(base, relative)
 
 
 def example_robot_data_names() -> tuple[str, ...]:

@@ -24,6 +24,7 @@ _WHERE = {
     "load_params_file": "files", "params_section": "files", "plain_value": "files", "render_params_yaml": "files",
     "REFERENCE_FIELDS": "reference", "REFERENCE_PARAMS": "reference", "reference_from_values": "reference",
     "ConfigError": "robot", "build_robot_model": "robot", "robot_fields": "robot",
+    "robot_description_text": "robot", "description_note": "robot",
     "CONTROLLER_NODE_SCHEMA": "schemas", "MODES": "schemas", "SIM_SCHEMA": "schemas", "STALE_OUTPUTS": "schemas",
     "TIME_JUMP_POLICIES": "schemas", "n_sub": "schemas",
 }

@@ -25,8 +25,9 @@ from ..sim.loop import simulate_robot
 from ..sim.plant import PlantStepper
 from ..sim.run import RobotRun
 from .disturbance import make_sim_disturbance
+from .names import DESCRIPTION_TOPIC
 from .reference import check_reference_values, reference_from_values
-from .robot import ConfigError, build_robot_model
+from .robot import ConfigError, build_robot_model, robot_description_text
 from .schemas import CONTROLLER_NODE_SCHEMA, SIM_SCHEMA, n_sub
 
 #: The controller's per-joint arrays (one value per joint, or one for all), of every law.
@@ -38,14 +39,14 @@ def _model_defaults(model: RobotModel) -> dict[str, Any]:
             "effort_limit": tuple(model.effort_limit.tolist())}
 
 
-def _from_values(cls, schema, values: Mapping[str, Any], model: RobotModel | None):
-    """``cls(validated values, model)``, the model built from the values unless given; the
-    config's own :meth:`check` must pass too (ConfigError naming what is wrong)."""
+def _from_values(cls, schema, values: Mapping[str, Any], model: RobotModel | None, description: str | None = None):
+    """``cls(validated values, model)``, the model built from the values (or ``description``)
+    unless given; the config's own :meth:`check` must pass too (ConfigError naming what is wrong)."""
     try:
         v = schema.validate(dict(values))
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
-    config = cls(v, build_robot_model(v) if model is None else model)
+    config = cls(v, build_robot_model(v, description) if model is None else model)
     reason = config.check(v)
     if reason:
         raise ConfigError(reason)
@@ -60,10 +61,12 @@ class ControllerConfig:
     nominal: RobotModel
 
     @classmethod
-    def from_values(cls, values: Mapping[str, Any], nominal: RobotModel | None = None) -> ControllerConfig:
+    def from_values(cls, values: Mapping[str, Any], nominal: RobotModel | None = None,
+                    description: str | None = None) -> ControllerConfig:
         """Validate ``values`` (missing ones take the defaults) and build the nominal model
-        (unless given); ConfigError names what is wrong."""
-        return _from_values(cls, CONTROLLER_NODE_SCHEMA, values, nominal)
+        (unless given; from the URDF ``description`` if given, e.g. the message of
+        ``robot_description_topic``); ConfigError names what is wrong."""
+        return _from_values(cls, CONTROLLER_NODE_SCHEMA, values, nominal, description)
 
     @property
     def n(self) -> int:
@@ -166,6 +169,17 @@ class Scenario:
 
     @classmethod
     def from_values(cls, controller_values: Mapping[str, Any], sim_values: Mapping[str, Any]) -> Scenario:
+        """A controller that takes its model from the simulator's ``/robot_description``
+        (``robot_description_topic``) gets the URDF the simulator publishes; from another topic it
+        cannot be built offline (ConfigError)."""
+        topic = controller_values.get("robot_description_topic")
+        if topic:
+            if topic != DESCRIPTION_TOPIC:
+                raise ConfigError(f"robot_description_topic = {topic!r}: offline, only the simulator's "
+                                  f"{DESCRIPTION_TOPIC} is known")
+            sim = SimConfig.from_values(sim_values)
+            return cls(ControllerConfig.from_values(controller_values, description=robot_description_text(sim.values)),
+                       sim)
         return cls(ControllerConfig.from_values(controller_values), SimConfig.from_values(sim_values))
 
     @classmethod

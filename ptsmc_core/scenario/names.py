@@ -12,5 +12,7 @@ PARAMS_DIR = Path(__file__).resolve().parents[2] / "params"
 STATE_TOPIC = "/joint_states"
 COMMAND_TOPIC = "/effort_controller/commands"
 STAMPED_COMMAND_TOPIC = "/effort_controller/commands_stamped"
+#: The simulator's URDF (std_msgs/String, reliable + transient local, depth 1: robot_state_publisher's).
+DESCRIPTION_TOPIC = "/robot_description"
 #: ``header.frame_id`` of a stamped command that answers no state (the controller's stale output).
 STALE_FRAME = "stale"

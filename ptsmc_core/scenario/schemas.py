@@ -14,7 +14,7 @@ from ..robot_control.schema import ROBOT_CONTROL_SCHEMA
 from ..schema import NONNEGATIVE, POSITIVE, Field, Interval, Rule, Schema
 from .names import CONTROLLER_NODE, SIM_NODE
 from .reference import REFERENCE_FIELDS
-from .robot import robot_fields
+from .robot import DESCRIPTION_RULES, description_topic_fields, robot_fields
 
 __all__ = ["CONTROLLER_NODE", "CONTROLLER_NODE_SCHEMA", "MODES", "SIM_NODE", "SIM_SCHEMA", "STALE_OUTPUTS",
            "TIME_JUMP_POLICIES", "n_sub"]
@@ -53,7 +53,8 @@ _RUNTIME_RULES = [
 ]
 
 CONTROLLER_NODE_SCHEMA = (
-    Schema.of(robot_fields("two_link_nominal", "nominal")) + ROBOT_CONTROL_SCHEMA
+    Schema.of([*robot_fields("two_link_nominal", "nominal"), *description_topic_fields()], DESCRIPTION_RULES)
+    + ROBOT_CONTROL_SCHEMA
     + Schema.of([
         *REFERENCE_FIELDS,
         Field("state_timeout", "double", 0.5,
