@@ -17,6 +17,10 @@ ptsmc_controller:
     robot_inertia_scale: 1.0
     # rotor inertia per joint of the nominal model; empty = the model's [kg m^2]; >= 0; read-only
     # robot_armature: []  (not set: the default)
+    # topic carrying the URDF of the nominal model (std_msgs/String, transient local, e.g. /robot_description of the simulator); when set, the first message is used instead of robot and robot_description, with joints, robot_mass_scale, robot_inertia_scale and robot_armature applied to it; empty = off; read-only
+    robot_description_topic: ''
+    # start-up wait for the first message on robot_description_topic before giving up [s]; [0.1, 3600]; read-only
+    robot_description_timeout: 10.0
     # sliding-surface gain on sig(e1, p1) (eq. 13); (0, 1e+06]
     alpha1: 4.0
     # sliding-surface gain on sig(e1, q1) (eq. 13); (0, 1e+06]

@@ -1,8 +1,9 @@
 """``sim_robot``: the true robot model, integrated with the core's plant step, over ROS 2.
 
-Publishes ``/joint_states`` (stamped with sim time; ``effort`` = the torque applied over the step
-that ended at this state), ``/clock`` and ``~/disturbance`` (``effort`` = the external torque at
-the state's time; these two only while subscribed), serialized by hand from preallocated buffers;
+Publishes ``/robot_description`` once (:mod:`.description`), ``/joint_states`` (stamped with sim
+time; ``effort`` = the torque applied over the step that ended at this state), ``/clock`` and
+``~/disturbance`` (``effort`` = the external torque at the state's time; these two only while
+subscribed), serialized by hand from preallocated buffers;
 takes the effort commands of :mod:`.commands` (the stamped one while a stamped publisher exists,
 else the plain ros2_control one), run-time efforts (:mod:`.efforts`) and ``~/reset``
 (std_srvs/Trigger: back to q0, dq0, t = 0, run-time efforts cleared) and ``~/pause``
@@ -57,6 +58,7 @@ from ptsmc_ros.runtime.outputs import Output
 from ptsmc_ros.runtime.parameters import SchemaParameters
 from ptsmc_ros.runtime.process import run_node
 from sim_robot_node.commands import Command, CommandGate, CommandInput
+from sim_robot_node.description import publish_description
 from sim_robot_node.efforts import MAX_EFFORTS, effort_term
 
 #: Reliable like every ROS driver (REP 2003); a deep history so that a recorder that falls
@@ -128,7 +130,9 @@ class SimRobot(Node):
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.diagnostics = DiagnosticsPublisher(self, "plant", self.robot.label, self._diagnostics)
-        self.outputs = (self._state_out, self._clock_out, self._dist_out, self.diagnostics.output)
+        description = publish_description(self, self.config.values)
+        self.outputs = (self._state_out, self._clock_out, self._dist_out, self.diagnostics.output,
+                        *([description] if description else []))
         if not self.lockstep:
             self._rebase()
         self.get_logger().info(

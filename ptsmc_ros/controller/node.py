@@ -48,6 +48,7 @@ from ptsmc_core.references import Reference
 from ptsmc_core.robot_control.factory import apply_values, controller_kind
 from ptsmc_core.scenario import CONTROLLER_NODE, CONTROLLER_NODE_SCHEMA, REFERENCE_PARAMS, ControllerConfig
 from ptsmc_core.scenario.names import STATE_TOPIC
+from ptsmc_ros.controller.description import wait_for_description
 from ptsmc_ros.controller.outputs import MONITORS, CommandOutput, MonitorOutput
 from ptsmc_ros.controller.state_input import State, StateInput
 from ptsmc_ros.controller.trajectory import trajectory_reference
@@ -112,8 +113,15 @@ class PTSMCControllerNode(Node):
 
     # -- parameters ---------------------------------------------------------------------------
     def _configure(self, values: Mapping[str, Any]) -> Mapping[str, Any]:
-        """The start-up values -> the config (ConfigError if invalid); what empty arrays stand for."""
-        self.config = ControllerConfig.from_values(values)
+        """The start-up values -> the config (ConfigError if invalid); what empty arrays stand for.
+        With ``robot_description_topic`` the nominal model is built from its first message."""
+        topic = values["robot_description_topic"]
+        description = None
+        if topic:
+            description = wait_for_description(self, topic, values["robot_description_timeout"])
+        self.config = ControllerConfig.from_values(values, description=description)
+        if topic:
+            self.get_logger().info(f"nominal model from {topic}: URDF of {len(description)} characters")
         return self.config.resolved()
 
     def _refresh(self, q: np.ndarray) -> None:
