@@ -69,14 +69,15 @@ class HotLoop:
         self._subs_lock = threading.Lock()  # subscribe/unsubscribe may come from another thread
 
     def subscribe(self, msg_type: type, topic: str, qos: QoSProfile,
-                  handler: Callable[[list[bytes]], None]) -> HotSubscription:
-        """A raw subscription on ``topic`` (the node's name resolution applies, e.g. ``~/x``)."""
+                  handler: Callable[[list[bytes]], None], *, first: bool = False) -> HotSubscription:
+        """A raw subscription on ``topic`` (the node's name resolution applies, e.g. ``~/x``);
+        ``first``: its messages are handed over before the others' at each wake-up."""
         check_is_valid_msg_type(msg_type)  # imports its type support, as Node.create_subscription does
         with self.node.handle:
             handle = _rclpy.Subscription(self.node.handle, msg_type, topic, qos.get_c_qos_profile())
         sub = HotSubscription(handle.get_topic_name(), handle, msg_type, handler)
         with self._subs_lock:
-            self._subs = [*self._subs, sub]
+            self._subs = [sub, *self._subs] if first else [*self._subs, sub]
             self._wait_set = None
         return sub
 
@@ -92,10 +93,27 @@ class HotLoop:
                 self._wait_set = _rclpy.WaitSet(len(self._subs), 0, 0, 0, 0, 0, self.node.context.handle)
             return self._subs, self._wait_set
 
-    def run(self, node: HotNode, stop: threading.Event) -> None:
+    @staticmethod
+    def _take(subs: list[HotSubscription]) -> bool:
+        """Hand what each subscription has (up to MAX_TAKE) to its handler; whether any was taken."""
+        any_taken = False
+        for sub in subs:
+            taken = []
+            while len(taken) < MAX_TAKE:
+                got = sub.handle.take_message(sub.msg_type, True)
+                if got is None:
+                    break
+                taken.append(got[0])
+            if taken:
+                sub.handler(taken)
+                any_taken = True
+        return any_taken
+
+    def run(self, node: HotNode, stop: threading.Event, drain: bool = False) -> None:
         """Until ``stop`` is set or the context shuts down: wait for messages or the next deadline,
         hand the messages to their handlers, call ``node.tick``. The executor of the node's other
-        entities runs in a background thread meanwhile (joined before returning)."""
+        entities runs in a background thread meanwhile (joined before returning). ``drain``: on
+        ``stop``, hand over what the subscriptions still hold first (a recorder's last messages)."""
         executor = SingleThreadedExecutor(context=self.node.context)
         executor.add_node(self.node)
         done = threading.Event()
@@ -116,16 +134,13 @@ class HotLoop:
                 else:
                     stop.wait(timeout)
                 with node.lock:
-                    for sub in subs:
-                        taken = []
-                        while len(taken) < MAX_TAKE:
-                            got = sub.handle.take_message(sub.msg_type, True)
-                            if got is None:
-                                break
-                            taken.append(got[0])
-                        if taken:
-                            sub.handler(taken)
+                    self._take(subs)
                     deadline = node.tick(time.monotonic())
+            if drain and context.ok():
+                subs, _ = self._waiter()
+                with node.lock:
+                    while self._take(subs):
+                        pass
         finally:
             done.set()
             wake.trigger()
