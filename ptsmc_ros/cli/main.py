@@ -1,5 +1,5 @@
 """The ``ptsmc`` command: ``reproduce`` and ``tune`` (ROS-free) plus the ROS verbs ``demo``, ``param``,
-``topic``, ``node``, ``service`` and ``daemon`` (ros2cli-compatible).
+``topic``, ``node``, ``service``, ``daemon`` and ``bag`` (ros2cli-compatible).
 
 Only the invoked command's module is imported (``reproduce`` and ``demo`` load numba and the core,
 ~0.5 s): the others are listed with their one-line help.
@@ -22,6 +22,7 @@ COMMANDS = {
     'node': ('ptsmc_ros.cli.node', 'Various node related sub-commands'),
     'service': ('ptsmc_ros.cli.service', 'Various service related sub-commands'),
     'daemon': ('ptsmc_ros.cli.daemon', 'Various daemon related sub-commands'),
+    'bag': ('ptsmc_ros.cli.bag', 'Various rosbag related sub-commands'),
 }
 
 
