@@ -74,7 +74,9 @@ def main(args: argparse.Namespace) -> int | str:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from ptsmc_ros.bag.recorder import STORAGES, Recorder
+    from ptsmc_ros.bag.recorder import STORAGES, Recorder, freeze_heap
+
+    freeze_heap()
 
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):

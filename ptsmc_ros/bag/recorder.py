@@ -11,6 +11,7 @@ the next :meth:`Recorder.discover`. Log times are receive times: the wall clock,
 from __future__ import annotations
 
 import functools
+import gc
 import importlib
 import struct
 import threading
@@ -61,6 +62,19 @@ def adapted_qos(offers: list[QoSProfile]) -> QoSProfile:
     return QoSProfile(depth=RECORD_DEPTH,
                       reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def freeze_heap() -> None:
+    """Exclude every object alive now from Python's cyclic garbage collection (``gc.freeze``).
+
+    A recording process (the demo's ~100 000 objects of numpy, rclpy, pinocchio, numba) spends
+    ~0.2 s per full collection, which the writer's per-message allocations set off every few
+    seconds, holding the GIL throughout: the main thread (signals, the demo's control flow) then
+    waits that long. Measured under load: main-thread stalls of up to 0.4 s, 0.04 s with the
+    heap frozen. Call once after start-up, in the process that records.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def is_hidden(topic: str) -> bool:
@@ -223,4 +237,5 @@ class Recorder:
         and readable); returns once the bag is closed."""
         self._stop.set()
         if self._thread.is_alive():
+            self._hot.wake()
             self._thread.join(timeout=10.0)

@@ -31,6 +31,7 @@ def wait_for_description(node: Node, topic: str, timeout: float) -> str:
     except InvalidTopicNameException as exc:
         raise ConfigError(f"robot_description_topic = {topic!r} is not a valid topic name: "
                           f"{str(exc).splitlines()[0]}") from None
+    name = sub.topic_name
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     deadline = time.monotonic() + timeout
@@ -42,7 +43,7 @@ def wait_for_description(node: Node, topic: str, timeout: float) -> str:
         executor.shutdown(timeout_sec=0.1)
         node.destroy_subscription(sub)
     if not received:
-        raise ConfigError(f"robot_description_topic = {sub.topic_name!r}: no message within "
+        raise ConfigError(f"robot_description_topic = {name!r}: no message within "
                           f"robot_description_timeout = {timeout:g} s (is its publisher, e.g. sim_robot_node, "
                           "running?)")
     return received[0]

@@ -23,9 +23,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="The closed loop over ROS 2, recorded, measured and plotted.",
         epilog="Ctrl-C (SIGINT) or SIGTERM stops the run early: the nodes are stopped, the bag is closed "
                "complete and the per-topic message counts are printed.")
-    parser.add_argument("--scenario", default="example4", choices=sorted(p.stem for p in PARAMS_DIR.glob("*.yaml")),
-                        help="params/<scenario>.yaml (default: %(default)s)")
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--scenario", default="example4", choices=sorted(p.stem for p in PARAMS_DIR.glob("*.yaml")),
+                        help="a built-in scenario: params/<scenario>.yaml (default: %(default)s)")
+    source.add_argument("--params-file", metavar="FILE",
+                        help="your own scenario: a ROS 2 params file with a ptsmc_controller and a sim_robot "
+                             "section (as params/*.yaml), given to both nodes")
     parser.add_argument("--duration", type=float, default=5.0, metavar="S",
                         help="sim seconds to run (default: %(default)s)")
-    parser.add_argument("--out", metavar="DIR", help="output directory (default: out/demo/<scenario>_<time>)")
+    parser.add_argument("--out", metavar="DIR",
+                        help="output directory (default: out/demo/<scenario or file name>_<time>)")
     parser.set_defaults(func=_main)

@@ -7,10 +7,13 @@ until the recorder is subscribed), records every topic to a rosbag2 bag (MCAP, w
 prints the Table-2 metrics, the lockstep rate and the agreement with the offline simulation of
 the same scenario, and writes plots.
 
-Stopping, at the end or on SIGINT/SIGTERM of the demo (Ctrl-C): the nodes first (SIGINT: they
-stop publishing and report how many messages they published per topic), then the recorder takes
-what is still queued, then the nodes exit and the bag is closed (see :func:`run_demo`): an
-interrupted run leaves a complete, readable bag of everything published up to the signal (the
+``--params-file FILE`` runs a scenario of your own (both nodes' sections) instead of a built-in one.
+The bag's log times are sim time (the latest ``/clock``): a 5 s run spans 5 s in the bag.
+
+Stopping, at the end or on SIGINT/SIGTERM of the demo (Ctrl-C): the nodes first (SIGINT, sent from
+the signal handler itself: they stop publishing and report how many messages they published per
+topic), then the recorder takes what is still queued, then the nodes exit and the bag is closed
+(see :func:`run_demo`): an interrupted run leaves a complete, readable bag of everything published up to the signal (the
 summary lists the per-topic counts and any lost messages; metrics and plots are skipped).
 """
 from __future__ import annotations
@@ -24,7 +27,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -36,12 +39,14 @@ from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import SetBool
 
 from ptsmc_core import metrics as M
-from ptsmc_core.scenario import CONTROLLER_NODE, PARAMS_DIR, SIM_NODE, Scenario
+from ptsmc_core.scenario import CONTROLLER_NODE, PARAMS_DIR, SIM_NODE, Scenario, load_params_file, params_yaml
 from ptsmc_core.scenario.names import COMMAND_TOPIC, STAMPED_COMMAND_TOPIC, STATE_TOPIC
+from ptsmc_ros.bag.recorder import Recorder, freeze_heap
 from ptsmc_ros.controller.node import MONITORS
-from ptsmc_ros.demo.bag import Recorder, Trace, trace_from_bag
-from ptsmc_ros.demo.supervise import STOP_TIMEOUT, fastdds_env, interrupt_all, node_command, read_published, stop
-from ptsmc_ros.runtime.process import PUBLISH_COUNTS_ENV, discovery_settings
+from ptsmc_ros.demo.bag import Trace, trace_from_bag
+from ptsmc_ros.demo.supervise import STOP_TIMEOUT, fastdds_env, interrupt_all, node_command, read_published
+from ptsmc_ros.demo.supervise import stop as stop_nodes
+from ptsmc_ros.runtime.process import PUBLISH_COUNTS_ENV, check_params_file, discovery_settings, one_line
 
 if TYPE_CHECKING:
     from ptsmc_core.sim.run import RobotRun
@@ -60,6 +65,31 @@ class DemoError(RuntimeError):
 
 class Interrupted(Exception):
     """SIGINT/SIGTERM during the run: stop the nodes, drain the recorder, close the bag."""
+
+
+class StopRequest:
+    """SIGINT/SIGTERM of the demo (the object is the signal handler): sets :attr:`event` for the
+    main loop and sends the nodes their first SIGINT right there, once they are :meth:`arm`-ed.
+    Under load the main loop may run again only a second or more later, while the nodes' 15 000
+    messages a second pile up in the recorder; from the handler the nodes stop at once."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self._nodes: Mapping[str, subprocess.Popen] = {}
+        self._sent = threading.Lock()
+
+    def __call__(self, *_: object) -> None:
+        self.event.set()
+        self.interrupt_nodes()
+
+    def arm(self, processes: Mapping[str, subprocess.Popen]) -> None:
+        """The node processes to interrupt (all of them started)."""
+        self._nodes = processes
+
+    def interrupt_nodes(self) -> None:
+        """The nodes' first SIGINT, sent once (a second one ends their linger; see :func:`run_demo`)."""
+        if self._nodes and self._sent.acquire(blocking=False):
+            interrupt_all(self._nodes)
 
 
 def _wait_until(done: Callable[[], bool], timeout: float, what: str, alive: Callable[[], None],
@@ -99,11 +129,12 @@ def loop_topics() -> tuple[str, ...]:
             *(f"/{CONTROLLER_NODE}/{name}" for name in MONITORS))
 
 
-def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], None] = print,
-             stop_event: threading.Event | None = None) -> DemoResult:
-    """Run the closed loop for ``duration`` sim seconds; record to ``out/bag``; plot to ``out``.
+def run_demo(params_file: Path, duration: float, out: Path, log: Callable[[str], None] = print,
+             stop: StopRequest | None = None) -> DemoResult:
+    """Run the closed loop of ``params_file`` (both nodes' sections) for ``duration`` sim seconds;
+    record to ``out/bag`` (MCAP, log times = sim time from ``/clock``); plot to ``out``.
 
-    ``stop_event`` (set by the CLI's SIGINT/SIGTERM handler) ends the run early. Either way:
+    ``stop`` (the CLI's SIGINT/SIGTERM handler) ends the run early. Either way:
     (1) a SIGINT stops each node's spinning; the node writes its published messages per topic to
     ``out/<node>.published.json`` (``$PTSMC_PUBLISH_COUNTS``) and keeps its DDS participant, so
     nothing it sent is dropped in flight; (2) the recorder takes what is still queued, until it has
@@ -118,10 +149,14 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
     before the recorder subscribed and have no lost count.
     """
     expected = loop_topics()
-    params_file = PARAMS_DIR / f"{scenario}.yaml"
+    scenario = params_file.stem
+    # the values only: building the scenario's models and compiled kernels takes a second under load,
+    # which must not happen while the loop runs (a signal then waits for it)
+    step = load_params_file(params_file)[1]["dt_control"]
     out.mkdir(parents=True, exist_ok=True)
     bag = out / "bag"
-    stop_event = stop_event or threading.Event()
+    stop = stop or StopRequest()
+    stop_event = stop.event
     count_files = {name: out / f"{name}.published.json" for name in (CONTROLLER_NODE, SIM_NODE)}
     for path in count_files.values():
         path.unlink(missing_ok=True)
@@ -137,7 +172,9 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
     try:
         node = rclpy.create_node(f"{HIDDEN_NODE_PREFIX}ptsmc_demo_{os.getpid()}", context=context,
                                  enable_rosout=False, start_parameter_services=False)
-        recorder = Recorder(node, bag)  # its thread also spins the node (the pause client's answer)
+        # its thread also spins the node (the pause client's answer); log times: sim time, so the
+        # bag spans the run's sim seconds (messages from before the first /clock at 0)
+        recorder = Recorder(node, bag, sim_time=True)
         for name, executable, overrides in (
                 (CONTROLLER_NODE, "ptsmc_controller", ()),
                 (SIM_NODE, "sim_robot_node", (f"duration:={duration!r}", "start_paused:=true"))):
@@ -145,6 +182,7 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
             # own session: a terminal's Ctrl-C reaches the demo only, which stops the nodes in order
             processes[name] = subprocess.Popen(node_command(executable, params_file, *overrides), env=env,
                                                stdout=logs[name], stderr=subprocess.STDOUT, start_new_session=True)
+        stop.arm(processes)
 
         def alive() -> None:
             for name, proc in processes.items():
@@ -172,7 +210,6 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
             wall0 = time.monotonic()
             spin_until(future.done, START_TIMEOUT, "the simulator to start")
             log(f"running {duration:g} s of sim time (Ctrl-C stops early and keeps the bag) ...")
-            step = Scenario.from_params_file(params_file).sim.dt_control
             spin_until(lambda: recorder.sim_time >= duration - 0.5 * step, 60.0 + 100.0 * duration,
                        f"sim time {duration:g} s")
             wall = time.monotonic() - wall0
@@ -184,7 +221,7 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
             wall = time.monotonic() - wall0 if wall0 is not None else 0.0
             log(f"interrupted at sim t = {recorder.sim_time:g} s: stopping the nodes, then closing the bag")
         # 1. the nodes stop publishing and report their counts (their participants stay up)
-        interrupt_all(processes)
+        stop.interrupt_nodes()
         reported = time.monotonic() + STOP_TIMEOUT
         while (any(proc.poll() is None and not count_files[name].exists() for name, proc in processes.items())
                and time.monotonic() < reported):
@@ -192,10 +229,10 @@ def run_demo(scenario: str, duration: float, out: Path, log: Callable[[str], Non
         # 2. the recorder takes everything they published; 3. the nodes leave; 4. the bag is closed
         published = read_published(count_files)
         recorder.drain(published, expected, DRAIN_TIMEOUT_INTERRUPTED if interrupted else DRAIN_TIMEOUT)
-        codes = stop(processes)
+        codes = stop_nodes(processes)
         recorder.close()
     finally:
-        stop(processes)
+        stop_nodes(processes)
         if recorder is not None:
             recorder.close()
         for f in logs.values():
@@ -285,9 +322,34 @@ def counts_summary(result: DemoResult) -> str:
     return "\n".join(lines)
 
 
+def _checked_params_file(args: argparse.Namespace) -> tuple[Path, str] | str:
+    """(the params file, its name) of ``--params-file`` or ``--scenario``, or why it cannot run (one line)."""
+    if args.params_file is None:
+        return PARAMS_DIR / f"{args.scenario}.yaml", args.scenario
+    path = Path(args.params_file)
+    reason = check_params_file(str(path))
+    if reason:
+        return reason
+    content = params_yaml.load(path.read_text())
+    missing = [n for n in (CONTROLLER_NODE, SIM_NODE)
+               if not any(params_yaml.matches(s, n) for s in params_yaml.section_names(content))]
+    if missing:
+        return f"params file {path} has no section for {' and '.join(missing)} (it needs both nodes' sections)"
+    try:
+        Scenario.from_params_file(path)
+    except ValueError as exc:  # ConfigError included
+        return f"params file {path}: {exc}"
+    return path.resolve(), path.stem
+
+
 def main(args: argparse.Namespace) -> int:
     """The ``ptsmc demo`` command."""
-    out = Path(args.out) if args.out else _default_out(args.scenario)
+    checked = _checked_params_file(args)
+    if isinstance(checked, str):
+        print(one_line(f"ptsmc demo: {checked}"), file=sys.stderr)
+        return 2
+    params_file, name = checked
+    out = Path(args.out) if args.out else _default_out(name)
     bag = out / "bag"
     if bag.exists():
         if not (bag / "metadata.yaml").is_file():
@@ -295,28 +357,30 @@ def main(args: argparse.Namespace) -> int:
             return 1
         print(f"replacing the bag of a previous run in {bag}")
         shutil.rmtree(bag)
-    stop_event = threading.Event()  # SIGINT/SIGTERM: an orderly early stop, not a traceback
+    stop = StopRequest()  # SIGINT/SIGTERM: an orderly early stop, not a traceback
+    stop_event = stop.event
     for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop_event.set())
+        signal.signal(signum, stop)
+    freeze_heap()  # no 0.2 s garbage collections of the start-up objects while recording
     try:
-        result = run_demo(args.scenario, args.duration, out, log=functools.partial(print, flush=True),
-                          stop_event=stop_event)
+        result = run_demo(params_file, args.duration, out, log=functools.partial(print, flush=True),
+                          stop=stop)
     except DemoError as exc:
         print(f"ptsmc demo: {exc}", file=sys.stderr)
         return 1
     complete = all(code == 0 for code in result.exit_codes.values()) and not any(result.lost.values())
     trace = result.trace
     if trace is not None and not stop_event.is_set():
-        print(f"\nTable 2 metrics over ROS ({args.scenario}, {trace.t.size} samples, "
+        print(f"\nTable 2 metrics over ROS ({name}, {trace.t.size} samples, "
               f"t = 0 ... {trace.t[-1]:g} s, control step {np.median(np.diff(trace.t)):g} s):")
         print(metrics_table(trace))
         print("\n".join(f"  {k}: {v}" for k, v in M.DEFINITIONS.items()))
-        dt = Scenario.from_params_file(PARAMS_DIR / f"{args.scenario}.yaml").sim.dt_control
+        dt = Scenario.from_params_file(params_file).sim.dt_control
         print(f"  Over ROS the controller runs every {dt:g} s (the paper's runs and `ptsmc reproduce`: 1e-4 s), so\n"
               "  tau_max, e_ss and the sums IAE and ECI differ from Table 2 (e.g. Example 3's tau_max of joint 2:\n"
               "  ~525 N m here against 362 N m at 1e-4 s); settling times agree. See docs/numerics.md#step-sizes.")
     if trace is not None and not stop_event.is_set():
-        offline = Scenario.from_params_file(PARAMS_DIR / f"{args.scenario}.yaml").simulate(args.duration)
+        offline = Scenario.from_params_file(params_file).simulate(args.duration)
         dq, dtau, n = agreement(trace, offline)
         print(f"\nlockstep vs offline simulate_robot (same steps, {n} samples): max |dq| = {dq:.3g}, "
               f"max |dtau| = {dtau:.3g}\n(the nodes' time is whole-nanosecond stamps, the offline one k*dt: 1-ulp "

@@ -24,6 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -67,6 +68,8 @@ class HotLoop:
         self._subs: list[HotSubscription] = []
         self._wait_set = None
         self._subs_lock = threading.Lock()  # subscribe/unsubscribe may come from another thread
+        with node.context.handle:
+            self._wake = _rclpy.GuardCondition(node.context.handle)  # ends a wait at once (wake())
 
     def subscribe(self, msg_type: type, topic: str, qos: QoSProfile,
                   handler: Callable[[list[bytes]], None], *, first: bool = False) -> HotSubscription:
@@ -87,10 +90,17 @@ class HotLoop:
             self._wait_set = None
         sub.handle.destroy_when_not_in_use()
 
+    def wake(self) -> None:
+        """End the loop's current wait now (e.g. after setting its ``stop`` from another thread)."""
+        try:
+            self._wake.trigger_guard_condition()
+        except InvalidHandle:  # the loop has ended and destroyed it
+            pass
+
     def _waiter(self) -> tuple[list[HotSubscription], Any]:
         with self._subs_lock:
             if self._wait_set is None and self._subs:
-                self._wait_set = _rclpy.WaitSet(len(self._subs), 0, 0, 0, 0, 0, self.node.context.handle)
+                self._wait_set = _rclpy.WaitSet(len(self._subs), 1, 0, 0, 0, 0, self.node.context.handle)
             return self._subs, self._wait_set
 
     @staticmethod
@@ -130,6 +140,7 @@ class HotLoop:
                     ws.clear_entities()
                     for sub in subs:
                         ws.add_subscription(sub.handle)
+                    ws.add_guard_condition(self._wake)
                     ws.wait(int(timeout * 1e9))
                 else:
                     stop.wait(timeout)
@@ -149,6 +160,7 @@ class HotLoop:
             self.node.destroy_guard_condition(wake)
             for sub in list(self._subs):
                 self.unsubscribe(sub)
+            self._wake.destroy_when_not_in_use()
 
 
 def _spin(executor: SingleThreadedExecutor, done: threading.Event) -> None:

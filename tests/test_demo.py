@@ -1,0 +1,84 @@
+"""``ptsmc demo`` with a params file of the user's own, and its bag on the sim-time axis.
+
+The user's scenario here is Example 4 with the controller's nominal model taken from the
+simulator's ``/robot_description`` (``robot_description_topic``): the run reproduces the offline
+simulation of the same file (whose controller gets the same URDF), and the MCAP bag spans the
+run's sim seconds. A bad file is refused with one line and status 2, before any node starts.
+"""
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+from ptsmc_core.scenario import CONTROLLER_NODE, SIM_NODE, Scenario, load_params_file, robot_description_text
+from ptsmc_core.scenario.builtin import SCENARIOS
+from ptsmc_core.scenario.files import render_params_yaml
+from ptsmc_core.scenario.schemas import CONTROLLER_NODE_SCHEMA, SIM_SCHEMA
+from ptsmc_ros.bag.recorder import typestore
+from ptsmc_ros.demo.bag import trace_from_bag
+from support.ros import ENV, PTSMC, REPO
+
+pytestmark = pytest.mark.ros
+
+
+def demo(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
+    return subprocess.run([*PTSMC, "demo", *args], cwd=REPO, env=ENV, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def users_file(path: Path, **controller_changes) -> Path:
+    _, controller, sim = SCENARIOS["example4"]
+    path.write_text(render_params_yaml([(CONTROLLER_NODE, CONTROLLER_NODE_SCHEMA, {**controller, **controller_changes}),
+                                        (SIM_NODE, SIM_SCHEMA, sim)], "a user's scenario"))
+    return path
+
+
+def test_demo_runs_a_users_params_file_with_the_model_from_the_topic(tmp_path: Path) -> None:
+    params = users_file(tmp_path / "mine.yaml", robot_description_topic="/robot_description")
+    duration, out = 0.5, tmp_path / "demo"
+    run = demo("--params-file", str(params), "--duration", str(duration), "--out", str(out))
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "node exit codes: {'ptsmc_controller': 0, 'sim_robot': 0}" in run.stdout
+    assert "nominal model from /robot_description" in (out / f"{CONTROLLER_NODE}.log").read_text()
+
+    trace = trace_from_bag(out / "bag")
+    offline = Scenario.from_params_file(params).simulate(duration)
+    assert trace.t.size == offline.t.size == 501
+    assert np.max(np.abs(trace.q - offline.q)) < 1e-9  # the same nominal model as offline
+
+    with AnyReader([out / "bag"], default_typestore=typestore()) as reader:
+        assert {c.topic: c.msgtype for c in reader.connections}["/robot_description"] == "std_msgs/msg/String"
+        assert reader.start_time == 0 and reader.end_time - 1 == round(duration * 1e9)  # sim time: [0, 0.5] s
+        (connection,) = [c for c in reader.connections if c.topic == "/robot_description"]
+        (_, _, data), = reader.messages(connections=[connection])
+        assert reader.deserialize(data, connection.msgtype).data == robot_description_text(load_params_file(params)[1])
+        stamps = [t for c, t, _ in reader.messages() if c.topic == "/joint_states"]
+    # each state is logged at the /clock received with it (the same step, or the one before)
+    assert np.all(np.diff(stamps) >= 0) and stamps[-1] == round(duration * 1e9)
+
+
+@pytest.mark.parametrize("content, reason", [
+    (None, "cannot be read"),
+    ("ptsmc_controller: [", "invalid YAML at line 1"),
+    ("ptsmc_controller:\n  ros__parameters:\n    Tc1: 1.0\n", "has no section for sim_robot"),
+    ("ptsmc_controller:\n  ros__parameters:\n    Tc1: -1.0\nsim_robot:\n  ros__parameters: {}\n", "Tc1"),
+    ("ptsmc_controller:\n  ros__parameters: {robot: nope}\nsim_robot:\n  ros__parameters: {}\n",
+     "unknown robot 'nope'"),
+])
+def test_demo_refuses_a_bad_params_file(tmp_path: Path, content: str | None, reason: str) -> None:
+    path = tmp_path / "bad.yaml"
+    if content is not None:
+        path.write_text(content)
+    run = demo("--params-file", str(path), "--out", str(tmp_path / "out"), timeout=60)
+    assert run.returncode == 2 and run.stdout == "", run
+    assert run.stderr.count("\n") == 1 and run.stderr.startswith("ptsmc demo: ") and reason in run.stderr, run.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_demo_takes_a_scenario_or_a_file_not_both(tmp_path: Path) -> None:
+    run = demo("--scenario", "example3", "--params-file", str(users_file(tmp_path / "x.yaml")), timeout=60)
+    assert run.returncode == 2 and "not allowed with argument" in run.stderr
