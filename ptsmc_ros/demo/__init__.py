@@ -1,4 +1,4 @@
-"""``ptsmc demo``: the closed loop over ROS 2, recorded (``bag``), supervised (``supervise``), reported (``demo``).
+"""``ptsmc demo``: the closed loop over ROS 2, recorded (:mod:`ptsmc_ros.bag`), supervised, reported.
 
 Only the command-line registration lives here: the other ``ptsmc`` verbs import this package to
 list ``demo`` and must start quickly, so the demo itself is imported when it runs.
