@@ -1,8 +1,9 @@
 """``sim_robot``: the true robot model, integrated with the core's plant step, over ROS 2.
 
-Publishes ``/joint_states`` (stamped with sim time; ``effort`` = the torque applied over the step
-that ended at this state), ``/clock`` and ``~/disturbance`` (``effort`` = the external torque at
-the state's time; these two only while subscribed), serialized by hand from preallocated buffers;
+Publishes ``/robot_description`` once (:mod:`.description`), ``/joint_states`` (stamped with sim
+time; ``effort`` = the torque applied over the step that ended at this state), ``/clock`` and
+``~/disturbance`` (``effort`` = the external torque at the state's time; these two only while
+subscribed), serialized by hand from preallocated buffers;
 takes the effort commands of :mod:`.commands` (the stamped one while a stamped publisher exists,
 else the plain ros2_control one), run-time efforts (:mod:`.efforts`), link wrenches
 (``~/apply_link_wrench``, published back on ``~/link_wrenches``: :mod:`.wrenches`) and ``~/reset``
@@ -58,6 +59,7 @@ from ptsmc_ros.runtime.outputs import Output
 from ptsmc_ros.runtime.parameters import SchemaParameters
 from ptsmc_ros.runtime.process import run_node
 from sim_robot_node.commands import Command, CommandGate, CommandInput
+from sim_robot_node.description import publish_description
 from sim_robot_node.efforts import MAX_EFFORTS, effort_term
 from sim_robot_node.limits import LimitMonitor
 from sim_robot_node.wrenches import LinkWrenches
@@ -135,8 +137,9 @@ class SimRobot(Node):
         self.wrenches = LinkWrenches(self, self.stepper, self.stepper.wrenches, self.lock)
         self.limits = LimitMonitor(self.stepper, self.joint_names, v["diagnostics_window"])
         self.diagnostics = DiagnosticsPublisher(self, "plant", self.robot.label, self._diagnostics)
+        description = publish_description(self, self.config.values)
         self.outputs = (self._state_out, self._clock_out, self._dist_out, self.wrenches.output,
-                        self.diagnostics.output)
+                        self.diagnostics.output, *([description] if description else []))
         if not self.lockstep:
             self._rebase()
         self.get_logger().info(

@@ -338,8 +338,8 @@ def test_malformed_position_limits_are_refused_in_one_line(capfd):
     capfd.readouterr()
     with pytest.raises(ValueError) as info:
         from_urdf(nan)
-    assert str(info.value) == ("The XML stream does not contain a valid URDF model. (joint [shoulder]: lower value "
-                               "(nan) is not a valid float)")
+    assert str(info.value) == ("The XML stream does not contain a valid URDF model: joint [shoulder]: lower value "
+                               "(nan) is not a valid float")
     assert capfd.readouterr() == ("", "")  # the parser's own lines went into the message
     model = build_two_link().model
     model.lowerPositionLimit = np.array([0.0, float("nan")])
