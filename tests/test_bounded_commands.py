@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ptsmc_core.robots import TWO_LINK_EFFORT_LIMIT
-from support.ros import CONTROLLER, DISCOVERY, RELIABLE, Probe, interrupt, logs, nodes, seconds
+from support.ros import CONTROLLER, DISCOVERY, RELIABLE, SIM, Probe, interrupt, logs, nodes, seconds
 
 pytestmark = pytest.mark.ros
 
@@ -41,11 +42,24 @@ def test_effort_limits_bound_a_far_start_a_step_and_refuse_a_wild_trajectory(tmp
     try:
         with nodes(("sim_robot_node", "example4", ("q0:=[3.0, -3.0]",)), ("ptsmc_controller", "example4", ()),
                    log_dir=tmp_path) as procs:
-            assert probe.spin_until(lambda: probe.states and seconds(probe.states[-1]) >= 1.0, 4 * DISCOVERY), \
-                logs(procs)
-            efforts = np.array([e for _, _, e in probe.stamped])
+            # the probe may match the nodes' publishers after the loop started (slow discovery under
+            # load): once it receives both, the sim is reset to q0 and t = 0 (the controller resets on
+            # the jump back) and the check covers the whole first second
+            assert probe.spin_until(lambda: probe.states and probe.stamped, 4 * DISCOVERY), logs(procs)
+            reset = probe.node.create_client(Trigger, f"{SIM}/reset")
+            assert reset.wait_for_service(timeout_sec=DISCOVERY)
+            assert probe.result(reset.call_async(Trigger.Request())).success
+            n_states, n_commands = len(probe.states), len(probe.stamped)
+
+            def restarted() -> int | None:  # index of the state at t = 0 after the reset
+                return next((k for k in range(n_states, len(probe.states)) if seconds(probe.states[k]) == 0.0), None)
+
+            assert probe.spin_until(lambda: restarted() is not None and seconds(probe.states[-1]) >= 1.0,
+                                    4 * DISCOVERY), logs(procs)
+            efforts = np.array([e for _, _, e in probe.stamped[n_commands:]])
             assert np.abs(efforts).max() == LIMIT  # saturated at the limit, never beyond
-            q = np.array([m.position for m in probe.states])
+            q = np.array([m.position for m in probe.states[restarted():]])
+            assert np.allclose(q[0], [3.0, -3.0])
             assert np.isfinite(q).all() and np.abs(q).max() < 10.0
             sim = probe.wait_diagnostics("sim_robot")
             assert sim.level != DiagnosticStatus.ERROR, sim.message

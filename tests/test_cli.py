@@ -7,13 +7,14 @@ daemon (see conftest.py), as ros2cli's verbs do.
 from __future__ import annotations
 
 import re
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 import yaml
 
-from support.ros import Result, assert_one_line_error, helper_node, ptsmc, ptsmc_all
+from support.ros import DISCOVERY, Result, assert_one_line_error, helper_node, ptsmc, ptsmc_all
 
 pytestmark = pytest.mark.ros
 
@@ -23,6 +24,9 @@ NODE = '/cli_test_node'
 @pytest.fixture(scope='module', autouse=True)
 def target() -> Iterator[None]:
     with helper_node(NODE[1:]):
+        deadline = time.monotonic() + 2 * DISCOVERY  # until the graph (the daemon) knows its services:
+        while ptsmc('service', 'type', f'{NODE}/list_parameters').returncode != 0:  # verbs without a node
+            assert time.monotonic() < deadline, 'the helper node did not appear'  # name do not wait
         yield
 
 

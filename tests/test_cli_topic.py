@@ -9,7 +9,7 @@ from collections.abc import Iterator
 import pytest
 import yaml
 
-from support.ros import DISCOVERY, Result, assert_one_line_error, helper_node, ptsmc, ptsmc_all
+from support.ros import DISCOVERY, Result, assert_one_line_error, echo_all, helper_node, ptsmc, ptsmc_all
 
 pytestmark = pytest.mark.ros
 
@@ -24,7 +24,7 @@ def target() -> Iterator[None]:
 
 
 def test_topic_echo() -> None:
-    full, name, frame, csv, array, bad_field, root_field = ptsmc_all(
+    full, name, frame, csv, array, bad_field, root_field = echo_all(
         ['topic', 'echo', '/joint_states', '--once'],
         ['topic', 'echo', 'joint_states', '--once', '--field', 'name'],
         ['topic', 'echo', '/joint_states', '--once', '--field', 'header.frame_id'],
@@ -51,7 +51,7 @@ def test_topic_echo() -> None:
 
 
 def test_topic_echo_options() -> None:
-    raw, info, kept, dropped, silent, lost, count, dot = ptsmc_all(
+    raw, info, kept, dropped, silent, lost, count, dot = echo_all(
         ['topic', 'echo', '/joint_states', '--once', '--raw'],
         ['topic', 'echo', '/joint_states', '--once', '-i', '--field', 'name'],
         ['topic', 'echo', '/joint_states', '--once', '--filter', 'm[0] > 0.4', '--field', 'position'],

@@ -105,8 +105,10 @@ def test_stale_state_sends_the_safe_output_periodically_and_recovers(
         np.testing.assert_allclose(tau0, controller.update(0.25, np.array(q), np.array(dq), ref(0.25)),
                                    rtol=1e-12, atol=1e-12)
         n = len(probe.commands)
-        status = probe.wait_diagnostics(STATUS, lambda s: s.level == DiagnosticStatus.ERROR, 3.0)
-        assert "stale" in status.message
+        # (a state re-sent by command_for before discovery completed may first show as a skipped one: ERROR late)
+        status = probe.wait_diagnostics(STATUS, lambda s: s.level == DiagnosticStatus.ERROR and "stale" in s.message,
+                                        3.0)
+        assert status.message.startswith("joint state stale (")
         probe.spin_until(lambda: False, 0.6)
         stale = probe.commands[n:]
         assert len(stale) >= 5, f"{len(stale)} stale commands: not periodic"

@@ -24,25 +24,37 @@ from support.ros import DISCOVERY, RELIABLE, Probe, interrupt, joint_state, logs
 pytestmark = pytest.mark.ros
 
 SCENARIO = "example4"
+FORGED = (555.0, 555.0)  # the effort of the probe's forged stamped commands
 
 
 def stamp_ns(msg: JointState) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
-def alignment(states: list[JointState], stamped: list[tuple[int, str, tuple[float, ...]]]) -> tuple[int, int]:
-    """(steps whose applied effort answers the previous state, steps checked)."""
+def alignment(states: list[JointState], stamped: list[tuple[int, str, tuple[float, ...]]],
+              joined: int | None = None) -> tuple[int, int, list]:
+    """(steps whose applied effort answers the previous state, steps checked, the first bad ones).
+
+    ``joined``: the sim time [ns] at which a second controller was started. The simulator may match
+    its publisher before the probe does, and then steps with answers the probe never received; so
+    the states from ``joined`` until the probe's first stamp with two different answers (both
+    controllers received) are not checked."""
     answers: dict[int, set[tuple[float, ...]]] = {}
     for stamp, frame, effort in stamped:
         if frame != "stale":
             answers.setdefault(stamp, set()).add(effort)
+    if joined is not None:
+        both = min((s for s, a in answers.items() if s >= joined and len(a - {FORGED}) >= 2), default=None)
+        assert both is not None, "the probe never received answers from both controllers"
+        answers = {s: a for s, a in answers.items() if not joined <= s < both}
     unique = []
     for m in states:  # re-sent states (same stamp) count once
         if not unique or stamp_ns(m) != stamp_ns(unique[-1]):
             unique.append(m)
     pairs = [(a, b) for a, b in zip(unique, unique[1:]) if stamp_ns(a) in answers]
-    good = sum(tuple(b.effort) in answers[stamp_ns(a)] for a, b in pairs)
-    return good, len(pairs)
+    bad = [(stamp_ns(a), tuple(b.effort), answers[stamp_ns(a)]) for a, b in pairs
+           if tuple(b.effort) not in answers[stamp_ns(a)]]
+    return len(pairs) - len(bad), len(pairs), bad[:5]
 
 
 def loop_probe() -> Probe:
@@ -76,12 +88,13 @@ def test_lockstep_stays_in_step_through_injections_a_second_controller_and_a_sto
                 probe.send([777.0, 777.0])
                 t_last = stamp_ns(probe.states[-1]) * 1e-9
                 forged = joint_state(t_last - 0.001 if k % 2 else t_last + 99.0, ["joint1", "joint2"], [], [])
-                forged.effort = [555.0, 555.0]
+                forged.effort = list(FORGED)
                 stamped_pub.publish(forged)
                 probe.spin_until(lambda: False, 0.01)
             assert advances(probe, 0.2, DISCOVERY), logs(procs)
             # 2. a second controller on the same simulator: detected, and still one answer per step
             (tmp_path / "second").mkdir()
+            joined = stamp_ns(probe.states[-1])
             second = start("ptsmc_controller", SCENARIO, log_dir=tmp_path / "second")
             procs.append(second)
             two = sim_values(probe, lambda v: int(v["stamped command publishers"]) >= 3, 3 * DISCOVERY)  # + the probe
@@ -95,8 +108,8 @@ def test_lockstep_stays_in_step_through_injections_a_second_controller_and_a_sto
             assert advances(probe, 0.3, DISCOVERY), logs(procs)
             final = sim_values(probe, lambda v: int(v["commands_stale"]) > 0, 5.0)
             assert interrupt(procs) == {"sim_robot_node": 0, "ptsmc_controller": 0}, logs(procs)
-        good, checked = alignment(probe.states, probe.stamped)
-        assert checked > 600 and good == checked, (good, checked)
+        good, checked, bad = alignment(probe.states, probe.stamped, joined)
+        assert checked > 600 and good == checked, (good, checked, bad)
         efforts = {tuple(m.effort) for m in probe.states}
         assert (777.0, 777.0) not in efforts and (555.0, 555.0) not in efforts
         assert int(two["commands_unmatched"]) + int(final["commands_unmatched"]) > 0, two
@@ -170,8 +183,8 @@ def test_the_loop_survives_a_flood_of_bad_commands(tmp_path: Path) -> None:
             ctl = status_values(probe.wait_diagnostics("ptsmc_controller"))
             assert interrupt(procs) == {"sim_robot_node": 0, "ptsmc_controller": 0}, logs(procs)
         assert int(ctl["repeated_stamps"]) >= int(sim["states_resent"])  # a re-sent state was answered
-        good, checked = alignment(probe.states, probe.stamped)
-        assert good == checked > 300
+        good, checked, bad = alignment(probe.states, probe.stamped)
+        assert good == checked > 300, (good, checked, bad)
     finally:
         probe.close()
 

@@ -29,6 +29,7 @@ from support.ros import (
     RELIABLE,
     SIM,
     Probe,
+    echo_all,
     expected_torque,
     get,
     interrupt,
@@ -138,7 +139,7 @@ def test_cli_round_trips(probe: Probe, tmp_path: Path) -> None:
         probe.parameters(CONTROLLER)
         probe.parameters(SIM)
         wait = ["--timeout", str(DISCOVERY)]
-        set_tc1, describe, coupled, read_only, echo, echo_cmd, node_list, mode = ptsmc_all(
+        set_tc1, describe, coupled, read_only, echo, echo_cmd, node_list, mode = echo_all(
             ["param", "set", CONTROLLER, "Tc1", "1.5", *wait],
             ["param", "describe", CONTROLLER, "beta2", "Tc1", *wait],
             ["param", "set", CONTROLLER, "beta2", "1.3", *wait],

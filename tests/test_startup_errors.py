@@ -144,7 +144,7 @@ CASES: dict[str, dict[str, Run]] = {
                                 "[1, -1]: a limit must be a number and lower <= upper"),
     "nan_urdf_limit": both(EXAMPLE, ("robot:={dir}/nan_limit.urdf",),
                            "robot = '{dir}/nan_limit.urdf': The file {dir}/nan_limit.urdf does not contain a valid "
-                           "URDF model. (joint [hinge]: lower value (nan) is not a valid float)"),
+                           "URDF model: joint [hinge]: lower value (nan) is not a valid float"),
     "unknown_wrench_frame": {"sim_robot_node": Run("unknown_wrench_frame.yaml", (), (
         "link_wrench frame 'tool9': unknown frame 'tool9'; the model's links: ['link1', 'link2']",))},
     "nan_wrench": {"sim_robot_node": Run("nan_wrench.yaml", (), (

@@ -6,6 +6,7 @@ test process's private ``ROS_DOMAIN_ID``); the probe joins the same domain in it
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -121,6 +122,17 @@ def run_demo(scenario: str, duration: float, out: Path, timeout: float = 240.0) 
                           cwd=REPO, env=ENV, capture_output=True, text=True, timeout=timeout)
     assert demo.returncode == 0, demo.stdout + demo.stderr
     return demo
+
+
+#: ros2cli's report of a QoS "message lost" event (``end='---\n'``, as ros2 topic echo prints it).
+#: Fast DDS may raise it when the echo's reader matches a writer mid-stream (seen under load), so
+#: the echo tests take it out unless they test for it.
+LOST = re.compile(r"A message was lost!!!\n\ttotal count change:\d+\n\ttotal count: \d+---\n")
+
+
+def echo_all(*commands: list[str]) -> list[Result]:
+    """``ptsmc_all`` with the lost-message reports removed from stdout."""
+    return [r._replace(stdout=LOST.sub("", r.stdout)) for r in ptsmc_all(*commands)]
 
 
 def assert_one_line_error(result: Result, message: str) -> None:
