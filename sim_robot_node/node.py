@@ -264,6 +264,8 @@ class SimRobot(Node):
             return  # never a non-finite JointState (the stepper keeps the last finite state)
         ns = round(state.t * 1e9)  # = Time(nanoseconds=...).to_msg()
         sec, nanosec = divmod(ns, 1_000_000_000)
+        if self._clock_out.subscribed:  # the time first, then the state at that time (as Gazebo)
+            self._clock_out.send_raw(self._clock_msg.build(sec, nanosec))
         self._state_out.send_raw(self._state_msg.build(sec, nanosec, effort=tau, position=q, velocity=dq))
         self._counts["states_published"] += 1
         if ns != self._published_ns:
@@ -271,8 +273,6 @@ class SimRobot(Node):
         self._published_ns = ns
         if self.lockstep:
             self.gate.published(ns)
-        if self._clock_out.subscribed:
-            self._clock_out.send_raw(self._clock_msg.build(sec, nanosec))
         if self._dist_out.subscribed:
             self._dist_out.send_raw(self._dist_msg.build(sec, nanosec, effort=self._disturbance(state.t)))
         self.wrenches.after_step(state.t)

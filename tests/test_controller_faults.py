@@ -59,6 +59,7 @@ def controller_of(**changes):
 # -- 1. bad state messages ------------------------------------------------------------------------
 def test_bad_states_are_rejected_counted_and_reported(probe: FaultProbe, tmp_path: Path) -> None:
     q, dq = [0.4, -0.2], [0.1, 0.3]
+    probe.watch_stamped_commands()
     with nodes(("ptsmc_controller", SCENARIO, ("state_timeout:=0.0",)), log_dir=tmp_path) as procs:
         tau = probe.command_for(joint_state(0.25, JOINTS, q, dq))
         np.testing.assert_allclose(tau, expected_torque(SCENARIO, 0.25, q, dq), rtol=1e-12, atol=1e-12)
@@ -81,7 +82,11 @@ def test_bad_states_are_rejected_counted_and_reported(probe: FaultProbe, tmp_pat
         status = probe.wait_diagnostics(STATUS, lambda s: values(s).get("rejected") == str(3 * len(bad)))
         assert values(status)["last reject reason"] == "empty velocity"
         probe.spin_until(lambda: False, 0.5)
-        assert probe.commands[n:] == [], "a command followed a bad state"
+        # no answer to a bad state; command_for may have sent the good state twice (before discovery
+        # completed), and a repeated stamp is answered again with the same command
+        bad_stamps = {m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in bad}
+        assert [s for s, _, _ in probe.stamped if s in bad_stamps] == [], "a command answered a bad state"
+        assert all(np.array_equal(c, tau) for c in probe.commands[n:]), "a command followed a bad state"
         # valid states are controlled again (the bad ones left no trace)
         tau = probe.command_for(joint_state(0.26, JOINTS, q, dq))
         assert np.all(np.isfinite(tau))
@@ -183,6 +188,7 @@ def test_extreme_states_never_put_a_nan_on_the_wire(probe: FaultProbe, tmp_path:
     extreme = [([1e300, 0.0], [0.0, 0.0]), ([1e10, 1e10], [1e10, 1e10]), ([1e-300, 1e308], [1e154, 1e200]),
                ([0.0, 0.0], [1e300, -1e300]), ([-1e308, 1e308], [1e308, -1e308])]
     q, dq = [0.4, -0.2], [0.1, 0.3]
+    probe.watch_stamped_commands()
     with nodes(("ptsmc_controller", SCENARIO, ("state_timeout:=0.0",)), log_dir=tmp_path) as procs:
         t = 0.2
         for x, dx in extreme:

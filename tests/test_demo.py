@@ -56,9 +56,14 @@ def test_demo_runs_a_users_params_file_with_the_model_from_the_topic(tmp_path: P
         (connection,) = [c for c in reader.connections if c.topic == "/robot_description"]
         (_, _, data), = reader.messages(connections=[connection])
         assert reader.deserialize(data, connection.msgtype).data == robot_description_text(load_params_file(params)[1])
-        stamps = [t for c, t, _ in reader.messages() if c.topic == "/joint_states"]
-    # each state is logged at the /clock received with it (the same step, or the one before)
-    assert np.all(np.diff(stamps) >= 0) and stamps[-1] == round(duration * 1e9)
+        states = [(t, reader.deserialize(d, c.msgtype).header.stamp) for c, t, d in reader.messages()
+                  if c.topic == "/joint_states"]
+    # each state is logged at the latest /clock taken with it: never before its own time (the sim
+    # publishes /clock first, and the recorder takes the /clock that arrived before it logs a
+    # message), later when the recorder takes several steps at once; the last one at the end
+    logged = np.array([t for t, _ in states])
+    assert np.all(np.diff(logged) >= 0) and np.all(logged >= [s.sec * 1_000_000_000 + s.nanosec for _, s in states])
+    assert logged[-1] == round(duration * 1e9)
 
 
 @pytest.mark.parametrize("content, reason", [

@@ -41,10 +41,10 @@ def alignment(states: list[JointState], stamped: list[tuple[int, str, tuple[floa
     controllers received) are not checked."""
     answers: dict[int, set[tuple[float, ...]]] = {}
     for stamp, frame, effort in stamped:
-        if frame != "stale":
+        if frame != "stale" and effort != FORGED:  # the probe hears its own forged commands too
             answers.setdefault(stamp, set()).add(effort)
     if joined is not None:
-        both = min((s for s, a in answers.items() if s >= joined and len(a - {FORGED}) >= 2), default=None)
+        both = min((s for s, a in answers.items() if s >= joined and len(a) >= 2), default=None)
         assert both is not None, "the probe never received answers from both controllers"
         answers = {s: a for s, a in answers.items() if not joined <= s < both}
     unique = []

@@ -5,7 +5,8 @@ QoS adapted to its publishers as rosbag2 does (reliable only if every publisher 
 only if every publisher is, so latched messages such as ``/robot_description`` are recorded), the
 publishers' offered QoS profiles in the bag's metadata, and topics that appear later subscribed at
 the next :meth:`Recorder.discover`. Log times are receive times: the wall clock, or with
-``sim_time`` the latest ``/clock`` received (0 before the first one), as rosbag2's
+``sim_time`` the latest ``/clock`` received (0 before the first one; taken again before each
+message is logged), as rosbag2's
 ``--use-sim-time``.
 """
 from __future__ import annotations
@@ -210,11 +211,25 @@ class Recorder:
                     self._clock_ns = sec * 1_000_000_000 + nanosec
                     write(connection, self._clock_ns, data)
             else:
+                if self.use_sim_time:
+                    self._catch_up_clock()
                 now = self._clock_ns if self.use_sim_time else time.time_ns()
                 for data in messages:
                     write(connection, now, data)
             self.counts[topic] += len(messages)
         return handle
+
+    def _catch_up_clock(self) -> None:
+        """Take the ``/clock`` messages that arrived since this wake-up began (under self.lock): a
+        message published after the clock of its time is then logged at that time, not the one before."""
+        clock = self.subscriptions.get(CLOCK_TOPIC)
+        if clock is None:
+            return
+        taken = []
+        while (got := clock.handle.take_message(clock.msg_type, True)) is not None:
+            taken.append(got[0])
+        if taken:
+            clock.handler(taken)
 
     def ready(self, topics: tuple[str, ...]) -> bool:
         """Subscribed to each of ``topics`` and matched with its publisher."""
