@@ -208,7 +208,7 @@ class SimRobot(Node):
             if self._diverged:
                 continue
             self._counts["commands_received"] += 1
-            if command.stamp_ns == self._published_ns and command.stamp_ns != self._answered_ns:
+            if command.stamp_ns == self._published_ns != self._answered_ns and not command.stale:
                 now = time.monotonic()  # the first answer to the latest state (from its latest sending)
                 self.latency.record(now, now - self._published_at)
                 self._answered_ns = command.stamp_ns

@@ -106,7 +106,11 @@ def test_lockstep_stays_in_step_through_injections_a_second_controller_and_a_sto
             time.sleep(3.0)
             os.kill(procs[0].popen.pid, signal.SIGCONT)
             assert advances(probe, 0.3, DISCOVERY), logs(procs)
-            final = sim_values(probe, lambda v: int(v["commands_stale"]) > 0, 5.0)
+            # the controllers sent their stale output (the sim may not receive it: a shared-memory
+            # port silent for > 1 s is reset by Fast DDS, and 1000 commands later the writer's
+            # history no longer has it); received or not, it is never applied (the alignment below)
+            assert any(frame == "stale" for _, frame, _ in probe.stamped), logs(procs)
+            final = sim_values(probe, timeout=5.0)
             assert interrupt(procs) == {"sim_robot_node": 0, "ptsmc_controller": 0}, logs(procs)
         good, checked, bad = alignment(probe.states, probe.stamped, joined)
         assert checked > 600 and good == checked, (good, checked, bad)
@@ -180,9 +184,10 @@ def test_the_loop_survives_a_flood_of_bad_commands(tmp_path: Path) -> None:
                 os.kill(procs[0].popen.pid, signal.SIGCONT)
             assert advances(probe, 0.5, 3 * DISCOVERY), logs(procs)
             sim = sim_values(probe, lambda v: int(v["commands_dropped"]) > 0, 5.0)
-            ctl = status_values(probe.wait_diagnostics("ptsmc_controller"))
+            # a re-sent state was answered (copies of one state that arrive together are answered once)
+            resent = min(int(sim["states_resent"]), 1)
+            probe.wait_diagnostics("ptsmc_controller", lambda s: int(status_values(s)["repeated_stamps"]) >= resent)
             assert interrupt(procs) == {"sim_robot_node": 0, "ptsmc_controller": 0}, logs(procs)
-        assert int(ctl["repeated_stamps"]) >= int(sim["states_resent"])  # a re-sent state was answered
         good, checked, bad = alignment(probe.states, probe.stamped)
         assert good == checked > 300, (good, checked, bad)
     finally:

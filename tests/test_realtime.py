@@ -14,9 +14,12 @@ import psutil
 import pytest
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ptsmc_core.scenario import ControllerConfig, load_params_file
+from ptsmc_core.scenario.names import STALE_FRAME, STAMPED_COMMAND_TOPIC
 from ptsmc_ros.runtime.loop_stats import LoopSummary
 from support.ros import (
     BIN,
@@ -121,6 +124,37 @@ def test_loop_timing_keys_and_the_saturation_warning(tmp_path: Path) -> None:
                            env=ENV, cwd=REPO, check=True, capture_output=True, timeout=60)
             recovered = probe.wait_diagnostics("ptsmc_controller", lambda s: s.level == OK, timeout=10.0)
             assert recovered.message == "running"
+    finally:
+        probe.close()
+
+
+def test_command_latency_counts_answers_only(tmp_path: Path) -> None:
+    """The sim's command latency (a state's publication to its first answer) in lockstep: a stale
+    output that carries the state's stamp is no answer (no latency, no step); answers give
+    p50 <= p99 <= max, in ms."""
+    probe = watching()
+    commands = probe.node.create_publisher(JointState, STAMPED_COMMAND_TOPIC, RELIABLE)
+
+    def answer(frame: str) -> None:  # every new state, answered (zero effort) with its stamp
+        def on_state(m: JointState) -> None:
+            commands.publish(JointState(header=Header(stamp=m.header.stamp, frame_id=frame), name=m.name,
+                                        effort=[0.0] * len(m.name)))
+        probe.node.create_subscription(JointState, "/joint_states", on_state, RELIABLE)
+
+    latency = ("command latency p50 [ms]", "command latency p99 [ms]", "command latency max [ms]")
+    try:
+        with nodes(("sim_robot_node", "example4", ()), log_dir=tmp_path) as procs:
+            answer(STALE_FRAME)
+            sim = status_values(probe.wait_diagnostics(
+                "sim_robot", lambda s: int(status_values(s)["commands_stale"]) > 0, 2 * DISCOVERY))
+            assert [sim[k] for k in latency] == ["nan"] * 3 and float(sim["t"]) == 0.0, sim
+            answer("")
+            assert probe.spin_until(lambda: probe.states and seconds(probe.states[-1]) > 1.0, 2 * DISCOVERY), \
+                logs(procs)
+            sim = status_values(probe.wait_diagnostics(
+                "sim_robot", lambda s: int(status_values(s)["cycles in window"]) > 100))
+            p50, p99, pmax = (float(sim[k]) for k in latency)
+            assert 0.0 < p50 <= p99 <= pmax < 1e3, sim
     finally:
         probe.close()
 

@@ -12,6 +12,7 @@ discovery range is the subject of the test.
 """
 from __future__ import annotations
 
+import re
 import signal
 import subprocess
 import sys
@@ -154,6 +155,12 @@ CASES: dict[str, dict[str, Run]] = {
 }
 
 
+#: Fast DDS's own line (on stdout) when participants starting at the same moment race for a
+#: shared-memory port; it takes the next port. 56 processes start at once here.
+SHM_PORT_RACE = re.compile(r"^.*RTPS_TRANSPORT_SHM.*Failed init_port fastrtps_port\d+: open_and_lock_file failed.*\n",
+                           re.MULTILINE)
+
+
 class Outcome(NamedTuple):
     returncode: int | None  # None: had not exited after 240 s (56 processes start at once)
     stdout: str
@@ -199,7 +206,7 @@ def test_invalid_configuration_exits_with_one_line(outcomes, case: str, exe: str
     outcome, directory = outcomes[case, exe]
     prefix = f"{NODES[exe]}: invalid configuration: "
     assert outcome.returncode == 2, outcome
-    assert outcome.stdout == "", outcome
+    assert SHM_PORT_RACE.sub("", outcome.stdout) == "", outcome
     assert "Traceback" not in outcome.stderr and "[rcl]" not in outcome.stderr, outcome.stderr
     lines = [line for line in outcome.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and outcome.stderr == lines[0] + "\n", outcome.stderr
