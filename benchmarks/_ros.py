@@ -61,9 +61,16 @@ def cpu_seconds(pid: int) -> float:
     return total * 1e-9
 
 
+def on_cpu(cpu: int | None):
+    """A ``preexec_fn`` that keeps the child on ``cpu`` (None: no restriction)."""
+    return None if cpu is None else (lambda: os.sched_setaffinity(0, {cpu}))
+
+
 @contextmanager
-def processes(commands: list[list[str]], log_dir: str | None = None) -> Iterator[list[subprocess.Popen]]:
-    """Start ``commands`` (own process groups, private domain); stop them all afterwards."""
+def processes(commands: list[list[str]], log_dir: str | None = None,
+              cpu: int | None = None) -> Iterator[list[subprocess.Popen]]:
+    """Start ``commands`` (own process groups, private domain; ``cpu``: all on that CPU); stop them
+    all afterwards."""
     procs, logs = [], []
     try:
         for i, cmd in enumerate(commands):
@@ -73,7 +80,7 @@ def processes(commands: list[list[str]], log_dir: str | None = None) -> Iterator
                 out = open(os.path.join(log_dir, f"proc{i}_{os.path.basename(cmd[0])}.log"), "w")
                 logs.append(out)
             procs.append(subprocess.Popen(cmd, env=ros_env(), stdout=out, stderr=subprocess.STDOUT,
-                                          stdin=subprocess.DEVNULL, start_new_session=True))
+                                          stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=on_cpu(cpu)))
         yield procs
     finally:
         for p in procs:

@@ -9,7 +9,8 @@ CPU time each node process (all its threads) spends per control step over the sa
 Comparisons, measured alternately in the same run (``_pingpong.py``, same topics, types and
 QoS, no computation): the raw-bytes floor (C-level wait set, serialized messages both ways:
 the fastest a Python process gets through the middleware) and the typed floor (rclpy's
-EventsExecutor with typed messages). Ratio = raw floor round trips/s / lockstep steps/s.
+EventsExecutor with typed messages). Ratio = raw floor round trips/s / lockstep steps/s. Also both
+nodes pinned to one CPU (``cpu_affinity``) against the raw floor pinned the same way.
 
 ``--baseline DIR`` also measures, alternately in the same run, the nodes of the tree DIR (e.g. a
 ``git worktree`` of an older commit): a change's before/after.
@@ -28,17 +29,21 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from _common import emit, log, median, summary
-from _ros import HERE, cpu_seconds, node_command, processes, ros_env, use_private_domain
+from _ros import HERE, cpu_seconds, node_command, on_cpu, processes, ros_env, use_private_domain
 
 DT = 1e-3  # the control period of params/example4.yaml
 FLOORS = ("raw", "typed")
+#: The CPU of the same-CPU variant (both processes on it: lockstep is sequential, and a wake-up on
+#: the other CPU costs an inter-processor interrupt, expensive on a VM).
+SAME_CPU = (os.cpu_count() or 1) - 1
 
 
-def floor(kind: str, round_trips: int, nv: int = 2, warmup: int = 500) -> dict:
-    """Round trips per wall second of the ping-pong pair, and its CPU per round trip."""
-    with processes([[sys.executable, os.path.join(HERE, "_pingpong.py"), "ctrl", kind, str(nv)]]) as (ctrl,):
+def floor(kind: str, round_trips: int, nv: int = 2, warmup: int = 500, cpu: int | None = None) -> dict:
+    """Round trips per wall second of the ping-pong pair, and its CPU per round trip (``cpu``: both
+    processes on that CPU)."""
+    with processes([[sys.executable, os.path.join(HERE, "_pingpong.py"), "ctrl", kind, str(nv)]], cpu=cpu) as (ctrl,):
         out = subprocess.run([sys.executable, os.path.join(HERE, "_pingpong.py"), "sim", kind, str(nv), str(warmup),
-                              str(round_trips), str(ctrl.pid)],
+                              str(round_trips), str(ctrl.pid)], preexec_fn=on_cpu(cpu),
                              env=ros_env(), capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
     for line in out.stdout.splitlines():
         if line.startswith("{"):
@@ -104,6 +109,9 @@ def run(seconds: float = 6.0, round_trips: int = 3000, rounds: int = 1, log_dir:
         baseline: str | None = None) -> dict:
     runs = {f"floor_{kind}": (lambda kind=kind: floor(kind, round_trips)) for kind in FLOORS}
     runs["lockstep"] = lambda: lockstep(seconds, log_dir)
+    pin = [f"cpu_affinity:=[{SAME_CPU}]"]
+    runs["floor_raw_same_cpu"] = lambda: floor("raw", round_trips, cpu=SAME_CPU)
+    runs["lockstep_same_cpu"] = lambda: lockstep(seconds, log_dir, sim_args=pin, controller_args=pin)
     if baseline:
         runs["baseline"] = lambda: lockstep(seconds, log_dir, baseline)
     results: dict[str, list[dict]] = {name: [] for name in runs}
@@ -118,25 +126,31 @@ def run(seconds: float = 6.0, round_trips: int = 3000, rounds: int = 1, log_dir:
             log(f"ros {name}, round {r + 1}: {results[name][-1]}")
     if not all(results.values()):
         raise RuntimeError(f"no result for {[n for n, v in results.items() if not v]}")
-    stepping = ["lockstep"] + (["baseline"] if baseline else [])
+    stepping = ["lockstep", "lockstep_same_cpu"] + (["baseline"] if baseline else [])
+    floors = [f"floor_{k}" for k in FLOORS] + ["floor_raw_same_cpu"]
     rate = {**{name: median([x["steps_per_s"] for x in results[name]]) for name in stepping},
-            **{f"floor_{k}": median([x["round_trips_per_s"] for x in results[f"floor_{k}"]]) for k in FLOORS}}
-    keys = {**dict.fromkeys(stepping, "cpu_us_per_step"),
-            **{f"floor_{k}": "cpu_us_per_round_trip" for k in FLOORS}}
+            **{name: median([x["round_trips_per_s"] for x in results[name]]) for name in floors}}
+    keys = {**dict.fromkeys(stepping, "cpu_us_per_step"), **dict.fromkeys(floors, "cpu_us_per_round_trip")}
     cpu = {name: {side: median([x[key][side] for x in results[name]]) for side in ("sim", "controller")}
            for name, key in keys.items()}
     res = {"name": "ros_lockstep", "rounds": rounds, "runs": results, "rate_per_s": rate, "cpu_us": cpu,
            "sim_s_per_wall_s": rate["lockstep"] * DT,
            "ratio_raw_floor": rate["floor_raw"] / rate["lockstep"],
-           "ratio_typed_floor": rate["floor_typed"] / rate["lockstep"]}
-    c = cpu["lockstep"]
+           "ratio_typed_floor": rate["floor_typed"] / rate["lockstep"],
+           "same_cpu": {"cpu": SAME_CPU, "sim_s_per_wall_s": rate["lockstep_same_cpu"] * DT,
+                        "ratio_raw_floor": rate["floor_raw_same_cpu"] / rate["lockstep_same_cpu"]}}
+    c, p = cpu["lockstep"], cpu["lockstep_same_cpu"]
     res["line"] = summary(
         "ros_lockstep", res["sim_s_per_wall_s"], "sim s/wall s", res["ratio_raw_floor"],
         f"the raw-bytes floor {rate['floor_raw']:.0f} round trips/s (Example 4, 1 kHz; ratio = floor round trips/s "
         "/ lockstep steps/s" + (f"; medians of {rounds} rounds" if rounds > 1 else "") + ")",
         f"CPU per step: sim {c['sim']:.0f} us, controller {c['controller']:.0f} us "
         f"(raw floor {cpu['floor_raw']['sim']:.0f} / {cpu['floor_raw']['controller']:.0f} us); "
-        f"typed floor {rate['floor_typed']:.0f} round trips/s, ratio {res['ratio_typed_floor']:.3g}"
+        f"typed floor {rate['floor_typed']:.0f} round trips/s, ratio {res['ratio_typed_floor']:.3g}; "
+        f"both nodes on CPU {SAME_CPU} (cpu_affinity): {res['same_cpu']['sim_s_per_wall_s']:.3g} sim s/wall s, "
+        f"ratio {res['same_cpu']['ratio_raw_floor']:.3g} vs the same-CPU raw floor {rate['floor_raw_same_cpu']:.0f} "
+        f"round trips/s, CPU per step sim {p['sim']:.0f} us, controller {p['controller']:.0f} us "
+        f"(floor {cpu['floor_raw_same_cpu']['sim']:.0f} / {cpu['floor_raw_same_cpu']['controller']:.0f} us)"
         + (f"; baseline tree {rate['baseline'] * DT:.3g} sim s/wall s, CPU per step sim "
            f"{cpu['baseline']['sim']:.0f} us, controller {cpu['baseline']['controller']:.0f} us" if baseline else ""))
     return res
