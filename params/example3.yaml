@@ -232,5 +232,5 @@ sim_robot:
     friction_velocity: 0.01
     # scripted link wrenches, each '{frame: NAME, force: [fx, fy, fz], torque: [tx, ty, tz], t_start: s, duration: s, axes: local|world}' (force and torque at the frame's origin; axes of the frame by default); empty = none
     # link_wrench: []  (not set: the default)
-    # external torque terms, summed: none, example3, example5, example6, or 'kind: {options}' with kind in sine, step, ramp, noise (+ t_start, duration); empty = none
+    # external torque terms, summed: none, example3, example5, example6, or 'kind: {options}' with kind in sine (|omega| <= 1e7 rad/s), step, ramp, noise (+ t_start, duration); empty = none
     disturbance: [example3]

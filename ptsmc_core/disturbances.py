@@ -69,19 +69,29 @@ class Zero(Term):
         return np.zeros((0, 4, self._zeros.size))
 
 
+#: Largest |omega| of a sine term [rad/s]: far beyond what the smallest plant step (1e-7 s)
+#: resolves, and small enough that omega t cannot overflow in any run.
+OMEGA_MAX = 1e7
+
+
 class Sine(Term):
-    """offset + amplitude sin(omega t + phase), elementwise (broadcast)."""
+    """offset + amplitude sin(omega t + phase), elementwise (broadcast); |omega| <= OMEGA_MAX."""
 
     def __init__(self, amplitude: ArrayLike, omega: ArrayLike, phase: ArrayLike = 0.0, offset: ArrayLike = 0.0) -> None:
         self.amplitude, self.omega, self.phase, self.offset = (
             a.copy() for a in np.broadcast_arrays(_vec(amplitude), _vec(omega), _vec(phase), _vec(offset))
         )
+        if not np.all(np.abs(self.omega) <= OMEGA_MAX):
+            raise ValueError(f"omega = {self.omega.tolist()} must lie in [-{OMEGA_MAX:g}, {OMEGA_MAX:g}] rad/s")
 
         self._rows = list(zip(self.offset.tolist(), self.amplitude.tolist(), self.omega.tolist(), self.phase.tolist()))
 
     def values(self, t: float) -> list[float]:
         sin = math.sin
-        return [o + a * sin(w * t + p) for o, a, w, p in self._rows]
+        try:
+            return [o + a * sin(w * t + p) for o, a, w, p in self._rows]
+        except ValueError:  # an infinite argument (t = inf): NaN, as numpy's and the compiled sin give
+            return [o + a * (sin(w * t + p) if math.isfinite(w * t + p) else math.nan) for o, a, w, p in self._rows]
 
     def __call__(self, t: float) -> np.ndarray:
         return np.array(self.values(t))

@@ -29,6 +29,9 @@ def effort_term(msg: JointTrajectory, joints: Sequence[str], now: float, shift: 
     if len(msg.points) > MAX_EFFORT_POINTS:
         return f"{len(msg.points)} points, at most {MAX_EFFORT_POINTS} per message"
     ends = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
+    negative = next((k for k, end in enumerate(ends) if end < 0.0), None)
+    if negative is not None:
+        return f"point {negative}: time_from_start = {ends[negative]:g} s must not be negative"
     bad = any(name not in joints for name in msg.joint_names) or len(set(msg.joint_names)) != len(msg.joint_names) \
         or any(len(p.effort) != len(msg.joint_names) or not np.all(np.isfinite(p.effort)) for p in msg.points)
     if not bad and len(ends) > 1:

@@ -52,7 +52,7 @@ from ptsmc_core.scenario import SIM_NODE, SIM_SCHEMA, SimConfig
 from ptsmc_core.scenario.names import COMMAND_TOPIC, STAMPED_COMMAND_TOPIC, STATE_TOPIC
 from ptsmc_core.sim.plant import PlantDiverged
 from ptsmc_ros.runtime.cdr import ClockBuilder, JointStateBuilder
-from ptsmc_ros.runtime.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, Status, fmt_stamp
+from ptsmc_ros.runtime.diagnostics import DiagnosticsPublisher, Status, fmt_stamp
 from ptsmc_ros.runtime.hotloop import HotLoop
 from ptsmc_ros.runtime.loop_stats import LatencyStats, LoopStats
 from ptsmc_ros.runtime.outputs import Output
@@ -61,6 +61,7 @@ from ptsmc_ros.runtime.process import run_node
 from sim_robot_node.commands import Command, CommandGate, CommandInput
 from sim_robot_node.description import publish_description
 from sim_robot_node.efforts import MAX_EFFORTS, effort_term
+from sim_robot_node.health import SimSnapshot, sim_status
 from sim_robot_node.limits import LimitMonitor
 from sim_robot_node.wrenches import LinkWrenches
 
@@ -114,6 +115,7 @@ class SimRobot(Node):
                         "overruns": 0}
         self._diverged: str | None = None
         self._unmatched_reported = 0
+        self._callback_errors_reported = 0
         self.loop_stats = LoopStats(v["diagnostics_window"])
         self.latency = LatencyStats(v["diagnostics_window"])
         self._answered_ns = None  # the last state whose command latency was recorded
@@ -431,37 +433,18 @@ class SimRobot(Node):
         self._dropped_reported = self._dropped
         stamped = self._stamped_sub.publisher_count()
         plain = self.count_publishers(COMMAND_TOPIC)
-        waiting = now - self._first_published_at if self.lockstep and self.gate.waiting_for is not None else 0.0
-        timeout = v["command_timeout"]
         unmatched = self.gate.counts["commands_unmatched"] + self.gate.counts["commands_unexpected"]
-        if self._diverged:
-            level, message = ERROR, f"{self._diverged}: stepping stopped (~/reset)"
-        elif timeout > 0.0 and waiting > 2.0 * timeout and not self.paused:
-            level, message = ERROR, (f"lockstep stalled: no command for the state at t = {self.stepper.t:g} s for "
-                                     f"{waiting:.1f} s ({self._resends} re-sends)")
-        elif (not self.lockstep and not self.paused and not self.finished and self._latest is not None
-              and timeout > 0.0 and now - self._latest_at > timeout):
-            level, message = WARN, "command timeout: zero effort applied"
-        elif loop.overrun_share > v["overrun_error"]:
-            level, message = ERROR, f"late: {loop.overruns} of {loop.cycles} steps on a stale command in the window"
-        elif new_drops:
-            level, message = WARN, f"{new_drops} bad command(s) dropped in the last second: {self._drop_reason}"
-        elif stamped > 1 or plain > 1:
-            level, message = WARN, (f"{stamped} publishers on {STAMPED_COMMAND_TOPIC}, {plain} on {COMMAND_TOPIC}: "
-                                    "more than one controller?")
-        elif unmatched > self._unmatched_reported:
-            level, message = WARN, f"{unmatched - self._unmatched_reported} command(s) that answer no waiting state"
-        elif loop.overrun_share > v["overrun_warn"]:
-            level, message = WARN, f"late: {loop.overruns} of {loop.cycles} steps on a stale command in the window"
-        elif loop.clamp_share > v["clamp_warn"]:
-            level, message = WARN, f"{loop.clamp_share:.0%} of the steps clamped at the effort limit"
-        elif not self.lockstep and self._latest is None and v["wait_for_first_command"]:
-            level, message = OK, "holding the initial state until the first command"
-        else:
-            level, message = OK, "paused" if self.paused else "running"
         limit_message, limit_values = self.limits.status(now)
-        if limit_message and level == OK:
-            level, message = WARN, limit_message
+        level, message = sim_status(SimSnapshot(
+            loop=loop, t=self.stepper.t, lockstep=self.lockstep, paused=self.paused, finished=self.finished,
+            diverged=self._diverged or "",
+            waiting=now - self._first_published_at if self.lockstep and self.gate.waiting_for is not None else 0.0,
+            resends=self._resends, command_age=None if self._latest is None else now - self._latest_at,
+            new_drops=new_drops, drop_reason=self._drop_reason, stamped_publishers=stamped, plain_publishers=plain,
+            new_unmatched=unmatched - self._unmatched_reported, limit_message=limit_message,
+            new_callback_errors=self.hot.callback_errors - self._callback_errors_reported,
+            callback_error=self.hot.last_callback_error), v)
+        self._callback_errors_reported = self.hot.callback_errors
         self._unmatched_reported = unmatched
         source = STAMPED_COMMAND_TOPIC if self._plain_sub is None else COMMAND_TOPIC
         return Status(level, message, {
@@ -479,6 +462,8 @@ class SimRobot(Node):
             **limit_values,
             **self.wrenches.values(),
             "last_drop_reason": self._drop_reason,
+            "callback errors": self.hot.callback_errors,
+            "last callback error": self.hot.last_callback_error,
             "diverged": self._diverged or "",
         })
 

@@ -54,7 +54,8 @@ def parse_wrench(msg: WrenchStamped, t: float) -> tuple[Key, LinkWrench] | str:
     axes = "world" if name.endswith(WORLD_SUFFIX) else "local"
     frame = name[:-len(WORLD_SUFFIX)] if axes == "world" else name
     if not frame:
-        return "empty header.frame_id (a link or frame of the model, or <frame>@world)"
+        return (f"no frame name in header.frame_id {name!r} (a link or frame of the model, or <frame>@world)"
+                if name else "empty header.frame_id (a link or frame of the model, or <frame>@world)")
     f, n = msg.wrench.force, msg.wrench.torque
     values = [f.x, f.y, f.z, n.x, n.y, n.z]
     if not all(math.isfinite(x) for x in values):

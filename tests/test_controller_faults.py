@@ -105,22 +105,28 @@ def test_stale_state_sends_the_safe_output_periodically_and_recovers(
                  f"effort_limit:={limit}")
     nominal, controller, config = controller_of(effort_limit=limit)
     ref = config.reference(np.array(q))
+    probe.watch_stamped_commands()
     with nodes(("ptsmc_controller", SCENARIO, overrides), log_dir=tmp_path) as procs:
         tau0 = probe.command_for(joint_state(0.25, JOINTS, q, dq))
         np.testing.assert_allclose(tau0, controller.update(0.25, np.array(q), np.array(dq), ref(0.25)),
                                    rtol=1e-12, atol=1e-12)
-        n = len(probe.commands)
+        n, n_stamped = len(probe.commands), len(probe.stamped)
         # (a state re-sent by command_for before discovery completed may first show as a skipped one: ERROR late)
         status = probe.wait_diagnostics(STATUS, lambda s: s.level == DiagnosticStatus.ERROR and "stale" in s.message,
                                         3.0)
         assert status.message.startswith("joint state stale (")
         probe.spin_until(lambda: False, 0.6)
-        stale = probe.commands[n:]
+        # the stale outputs are the stamped commands marked stale; command_for may have sent the
+        # state twice before discovery completed, and a repeated stamp is answered again with tau0
+        stale = [np.array(e) for _, frame, e in probe.stamped[n_stamped:] if frame == "stale"]
         assert len(stale) >= 5, f"{len(stale)} stale commands: not periodic"
         expected = {"zero": np.zeros(2), "hold": tau0,
                     "gravity": np.clip(nominal.gravity(np.array(q)), -np.array(limit), limit)}[stale_output]
         for tau in stale:
             np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
+        assert all(np.array_equal(tau, tau0) for _, frame, tau in probe.stamped[n_stamped:] if frame != "stale")
+        assert all(np.allclose(tau, expected, rtol=1e-12, atol=1e-12) or np.array_equal(tau, tau0)
+                   for tau in probe.commands[n:])
         # valid states resume control by themselves (a periodic stale command may still be in
         # flight when the state goes out: wait for the controller's answer among what follows)
         q2 = [0.41, -0.19]

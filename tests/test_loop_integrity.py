@@ -25,6 +25,7 @@ pytestmark = pytest.mark.ros
 
 SCENARIO = "example4"
 FORGED = (555.0, 555.0)  # the effort of the probe's forged stamped commands
+JUNK = (1.0,)  # the effort of its malformed ones (one value, for a joint that does not exist)
 
 
 def stamp_ns(msg: JointState) -> int:
@@ -41,7 +42,7 @@ def alignment(states: list[JointState], stamped: list[tuple[int, str, tuple[floa
     controllers received) are not checked."""
     answers: dict[int, set[tuple[float, ...]]] = {}
     for stamp, frame, effort in stamped:
-        if frame != "stale" and effort != FORGED:  # the probe hears its own forged commands too
+        if frame != "stale" and effort not in (FORGED, JUNK):  # the probe hears its own injections too
             answers.setdefault(stamp, set()).add(effort)
     if joined is not None:
         both = min((s for s, a in answers.items() if s >= joined and len(a) >= 2), default=None)
@@ -173,7 +174,7 @@ def test_the_loop_survives_a_flood_of_bad_commands(tmp_path: Path) -> None:
                    ("ptsmc_controller", SCENARIO, ("state_timeout:=10.0",)), log_dir=tmp_path) as procs:
             assert probe.spin_until(lambda: len(probe.states) > 300, 2 * DISCOVERY), logs(procs)
             flood = probe.node.create_publisher(JointState, STAMPED_COMMAND_TOPIC, RELIABLE)
-            junk = JointState(name=["not_a_joint"], effort=[1.0])
+            junk = JointState(name=["not_a_joint"], effort=list(JUNK))
             os.kill(procs[0].popen.pid, signal.SIGSTOP)
             try:
                 time.sleep(0.2)

@@ -16,6 +16,7 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ptsmc_core.scenario import ControllerConfig, load_params_file
@@ -292,6 +293,18 @@ def test_an_oversized_run_time_effort_is_refused(tmp_path: Path) -> None:
             wait_log(procs[0], "run-time effort on ['joint2']")
             status = probe.wait_diagnostics("sim_robot", lambda s: status_values(s)["run-time efforts"] == "1")
             assert status.level == OK
+            # a negative time_from_start is refused in one line, and the node still serves (it once
+            # killed the thread that serves ~/reset, parameters and the run-time inputs; the warning
+            # is throttled to one a second)
+            probe.spin_until(lambda: False, 1.1)
+            effort_pub.publish(JointTrajectory(joint_names=["joint2"], points=[
+                JointTrajectoryPoint(effort=[1.0], time_from_start=Duration(sec=-5))]))
+            wait_log(procs[0], "rejected ~/apply_joint_effort: point 0: time_from_start = -5 s must not be negative")
+            reset = probe.node.create_client(Trigger, "/sim_robot/reset")
+            assert reset.wait_for_service(timeout_sec=DISCOVERY)
+            assert probe.result(reset.call_async(Trigger.Request())).success
+            values = status_values(probe.wait_diagnostics("sim_robot"))
+            assert values["callback errors"] == "0", values
     finally:
         probe.close()
 

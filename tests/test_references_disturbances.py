@@ -218,3 +218,13 @@ def test_make_disturbance():
         make_disturbance("gust", 2)
     with pytest.raises(ValueError, match="gives 2 values"):
         make_disturbance("step", 3, t0=0.0, value=(1.0, 2.0))
+
+
+def test_sine_frequency_is_bounded_and_an_infinite_argument_gives_nan() -> None:
+    from ptsmc_core.disturbances import OMEGA_MAX, Sine
+
+    with pytest.raises(ValueError, match=r"^omega = \[1e\+308\] must lie in \[-1e\+07, 1e\+07\] rad/s$"):
+        Sine(1.0, 1e308)
+    Sine(1.0, -OMEGA_MAX)  # the bound itself is allowed
+    values = Sine([1.0, 2.0], [1.0, 3.0], offset=[0.0, 1.0]).values(math.inf)  # math.sin(inf) raises
+    assert all(math.isnan(v) for v in values)  # numpy's and the compiled sin give nan; the plant reports it

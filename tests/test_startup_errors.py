@@ -226,11 +226,13 @@ def test_sim_rejects_invalid_live_sets_and_keeps_running(tmp_path: Path) -> None
                    log_dir=tmp_path) as procs:
             client = probe.parameters(SIM)
             wait = ["--timeout", "15"]
-            rtf, limit, q0, disturbance = ptsmc_all(
+            rtf, limit, q0, disturbance, fast = ptsmc_all(
                 ["param", "set", SIM, "command_timeout", ".nan", *wait],  # no ROS range: the schema's check
                 ["param", "set", SIM, "effort_limit", "[0.0, 5.0]", *wait],  # the open end of (0, inf]
                 ["param", "set", SIM, "q0", "[1.0]", *wait],
                 ["param", "set", SIM, "disturbance", "['wobble: {amplitude: 1.0}']", *wait],
+                # omega t overflowed to inf and math.sin raised: the sim died with a traceback
+                ["param", "set", SIM, "disturbance", "['sine: {amplitude: [1.0e+308], omega: 1.0e+308}']", *wait],
             )
             assert (rtf.returncode, rtf.stdout) == (1, ""), rtf
             assert rtf.stderr == "Setting parameter failed: command_timeout = nan is not a number\n"
@@ -242,6 +244,9 @@ def test_sim_rejects_invalid_live_sets_and_keeps_running(tmp_path: Path) -> None
             assert (disturbance.returncode, disturbance.stdout) == (1, ""), disturbance
             assert disturbance.stderr.startswith(
                 "Setting parameter failed: disturbance term 'wobble: {amplitude: 1.0}': "), disturbance.stderr
+            assert (fast.returncode, fast.stdout) == (1, ""), fast
+            assert fast.stderr == ("Setting parameter failed: disturbance term 'sine: {amplitude: [1.0e+308], "
+                                   "omega: 1.0e+308}': omega = [1e+308] must lie in [-1e+07, 1e+07] rad/s\n"), fast
             assert get(probe, client, "real_time_factor") == [0.2]
             values = probe.result(client.get_parameters(["q0", "disturbance"])).values
             assert list(values[0].double_array_value) == [-1.0, 0.0]

@@ -160,7 +160,8 @@ SIM_SCHEMA = Schema.of(
         *physics_fields(),
         Field("disturbance", "string_array", (),
               "external torque terms, summed: none, example3, example5, example6, or "
-              "'kind: {options}' with kind in sine, step, ramp, noise (+ t_start, duration); empty = none",
+              "'kind: {options}' with kind in sine (|omega| <= 1e7 rad/s), step, ramp, noise (+ t_start, duration); "
+              "empty = none",
               group="disturbance"),
     ],
     [

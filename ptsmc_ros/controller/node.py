@@ -100,6 +100,7 @@ class PTSMCControllerNode(Node):
         self.commands = CommandOutput(self, self.joints)
         self.monitors = MonitorOutput(self, self.joints)
         self.hot = HotLoop(self)
+        self._callback_errors_reported = 0
         self.state_sub = self.hot.subscribe(JointState, STATE_TOPIC, STATE_QOS, self._on_states)
         self.create_subscription(JointTrajectory, "~/joint_trajectory", self._on_trajectory, STATE_QOS)
         self.create_service(Trigger, "~/reset_adaptation", self._on_reset_adaptation)
@@ -349,12 +350,16 @@ class PTSMCControllerNode(Node):
                                     "Tc1, Tc2 the actuators can afford)")
         elif loop.overrun_share > v["overrun_warn"]:
             level, message = WARN, late
+        elif self.hot.callback_errors > self._callback_errors_reported:
+            level, message = WARN, (f"{self.hot.callback_errors - self._callback_errors_reported} callback(s) failed "
+                                    f"in the last second: {self.hot.last_callback_error}")
         elif publishers > 1:
             level, message = WARN, f"{publishers} publishers on {STATE_TOPIC}: states may come from another source"
         elif self.controller.last is not None and self.controller.last.saturated:
             level, message = WARN, "numerical cap of the law active"
         else:
             level, message = OK, "running"
+        self._callback_errors_reported = self.hot.callback_errors
         return Status(level, message, {
             "controller": self.controller.label,
             "reference": "~/joint_trajectory" if self._trajectory is not None else v["reference"],
@@ -364,6 +369,8 @@ class PTSMCControllerNode(Node):
             "state publishers": publishers,
             "last reject reason": self._reject_reason,
             "last time jump": self._jump_last,
+            "callback errors": self.hot.callback_errors,
+            "last callback error": self.hot.last_callback_error,
         })
 
 

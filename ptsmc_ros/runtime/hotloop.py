@@ -68,6 +68,9 @@ class HotLoop:
         self._subs: list[HotSubscription] = []
         self._wait_set = None
         self._subs_lock = threading.Lock()  # subscribe/unsubscribe may come from another thread
+        #: Exceptions raised by callbacks of the background executor (each logged; the thread goes on)
+        self.callback_errors = 0
+        self.last_callback_error = ""
         with node.context.handle:
             self._wake = _rclpy.GuardCondition(node.context.handle)  # ends a wait at once (wake())
 
@@ -128,7 +131,7 @@ class HotLoop:
         executor.add_node(self.node)
         done = threading.Event()
         wake = self.node.create_guard_condition(lambda: None)  # ends the background wait at once
-        background = threading.Thread(target=_spin, args=(executor, done), name="executor", daemon=True)
+        background = threading.Thread(target=self._spin, args=(executor, done), name="executor", daemon=True)
         background.start()
         context = self.node.context
         try:
@@ -163,12 +166,15 @@ class HotLoop:
             self._wake.destroy_when_not_in_use()
 
 
-def _spin(executor: SingleThreadedExecutor, done: threading.Event) -> None:
-    """The node's other entities, until ``done`` (woken by a guard condition when it is set)."""
-    while not done.is_set() and executor.context.ok():
-        try:
-            executor.spin_once(timeout_sec=1.0)
-        except Exception:  # noqa: BLE001 - the context going down under a wait ends the thread
-            if not executor.context.ok():
-                return
-            raise
+    def _spin(self, executor: SingleThreadedExecutor, done: threading.Event) -> None:
+        """The node's other entities, until ``done`` (woken by a guard condition when it is set). A
+        callback that raises is logged and counted; the thread goes on serving the others."""
+        while not done.is_set() and executor.context.ok():
+            try:
+                executor.spin_once(timeout_sec=1.0)
+            except Exception as exc:  # noqa: BLE001 - a callback's failure must not stop the services
+                if not executor.context.ok():
+                    return  # the context going down under a wait ends the thread
+                self.callback_errors += 1
+                self.last_callback_error = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+                self.node.get_logger().error(f"a callback failed ({self.last_callback_error}); the node goes on")
