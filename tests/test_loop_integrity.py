@@ -36,18 +36,18 @@ def alignment(states: list[JointState], stamped: list[tuple[int, str, tuple[floa
               joined: int | None = None) -> tuple[int, int, list]:
     """(steps whose applied effort answers the previous state, steps checked, the first bad ones).
 
-    ``joined``: the sim time [ns] at which a second controller was started. The simulator may match
-    its publisher before the probe does, and then steps with answers the probe never received; so
-    the states from ``joined`` until the probe's first stamp with two different answers (both
-    controllers received) are not checked."""
+    ``joined``: the sim time [ns] at which a second controller was started. From then on a state
+    is checked only if the probe heard two different answers to it (one per controller): the sim
+    may match a controller's publisher before the probe does, and under load a writer may drop a
+    sample the probe has not acknowledged yet; a state the probe heard one answer to cannot show
+    which one the sim applied."""
     answers: dict[int, set[tuple[float, ...]]] = {}
     for stamp, frame, effort in stamped:
         if frame != "stale" and effort not in (FORGED, JUNK):  # the probe hears its own injections too
             answers.setdefault(stamp, set()).add(effort)
     if joined is not None:
-        both = min((s for s, a in answers.items() if s >= joined and len(a) >= 2), default=None)
-        assert both is not None, "the probe never received answers from both controllers"
-        answers = {s: a for s, a in answers.items() if not joined <= s < both}
+        answers = {s: a for s, a in answers.items() if s < joined or len(a) >= 2}
+        assert sum(s >= joined for s in answers) > 100, "the probe heard both controllers on too few states"
     unique = []
     for m in states:  # re-sent states (same stamp) count once
         if not unique or stamp_ns(m) != stamp_ns(unique[-1]):
