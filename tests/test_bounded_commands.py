@@ -13,7 +13,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ptsmc_core.robots import TWO_LINK_EFFORT_LIMIT
-from support.ros import CONTROLLER, DISCOVERY, RELIABLE, SIM, Probe, interrupt, logs, nodes, seconds
+from support.ros import CONTROLLER, DISCOVERY, RELIABLE, SIM, Probe, interrupt, logs, nodes, seconds, wait_log
 
 pytestmark = pytest.mark.ros
 
@@ -27,10 +27,6 @@ def loop_probe() -> Probe:
     probe.watch_stamped_commands()
     probe.watch_diagnostics()
     return probe
-
-
-def wait_log(proc, text: str, probe: Probe) -> None:
-    assert probe.spin_until(lambda: text in proc.log.read_text(), DISCOVERY), proc.log.read_text()
 
 
 def test_effort_limits_bound_a_far_start_a_step_and_refuse_a_wild_trajectory(tmp_path: Path) -> None:
@@ -69,7 +65,7 @@ def test_effort_limits_bound_a_far_start_a_step_and_refuse_a_wild_trajectory(tmp
             far.time_from_start.sec = 1
             trajectory_pub.publish(JointTrajectory(joint_names=["joint1", "joint2"], points=[far]))
             wait_log(procs[1], "rejected ~/joint_trajectory: point 0: position 1e+300 of joint1 is outside its "
-                               "limits [-10000, 10000]", probe)
+                               "limits [-10000, 10000]", probe=probe)
             controller = probe.wait_diagnostics("ptsmc_controller")
             assert {kv.key: kv.value for kv in controller.values}["reference"] == "paper_exponential"
 
@@ -77,7 +73,7 @@ def test_effort_limits_bound_a_far_start_a_step_and_refuse_a_wild_trajectory(tmp
             n_states, n_commands = len(probe.states), len(probe.stamped)
             trajectory_pub.publish(JointTrajectory(joint_names=["joint1", "joint2"],
                                                    points=[JointTrajectoryPoint(positions=[-2.0, 2.0])]))
-            wait_log(procs[1], "following a trajectory of 1 points", probe)
+            wait_log(procs[1], "following a trajectory of 1 points", probe=probe)
             t_step = seconds(probe.states[-1])
             assert probe.spin_until(lambda: seconds(probe.states[-1]) >= t_step + 1.0, 4 * DISCOVERY), logs(procs)
             efforts = np.array([e for _, _, e in probe.stamped[n_commands:]])

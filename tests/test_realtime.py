@@ -37,6 +37,7 @@ from support.ros import (
     seconds,
     start,
     status_values,
+    wait_log,
 )
 
 pytestmark = pytest.mark.ros
@@ -201,14 +202,6 @@ def test_a_late_controller_is_an_error_on_both_nodes(tmp_path: Path) -> None:
 # -- scheduling -------------------------------------------------------------------------------
 def thread_policies(pid: int) -> set[int]:
     return {os.sched_getscheduler(int(tid)) for tid in os.listdir(f"/proc/{pid}/task")}
-
-
-def wait_log(proc, text: str, timeout: float = 2 * DISCOVERY) -> str:
-    deadline = time.monotonic() + timeout
-    while text not in proc.log.read_text():
-        assert time.monotonic() < deadline and proc.popen.poll() is None, proc.log.read_text()
-        time.sleep(0.1)
-    return proc.log.read_text()
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="SCHED_FIFO needs CAP_SYS_NICE")

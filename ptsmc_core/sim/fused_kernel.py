@@ -22,8 +22,8 @@ from ._cache import drop_stale_cache
 from .compiled_plant import _NO_VALUES, _rk4_into
 from .spatial import _rnea
 
-drop_stale_cache(__file__, "sim/compiled_plant.py", "sim/spatial.py", "sim/physics.py", "robot_control/_kernels.py",
-                 "control_law.py", "_jit_ops.py", "references.py")
+drop_stale_cache(__file__, "sim/compiled_plant.py", "sim/compiled_physics.py", "sim/spatial.py", "sim/physics.py",
+                 "robot_control/_kernels.py", "control_law.py", "_jit_ops.py", "references.py")
 
 #: ``status`` of :func:`fused_steps`
 RUNNING, FINISHED, BAD_TORQUE, DIVERGED = 0, 1, 2, 3

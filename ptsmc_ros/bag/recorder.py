@@ -223,13 +223,8 @@ class Recorder:
         """Take the ``/clock`` messages that arrived since this wake-up began (under self.lock): a
         message published after the clock of its time is then logged at that time, not the one before."""
         clock = self.subscriptions.get(CLOCK_TOPIC)
-        if clock is None:
-            return
-        taken = []
-        while (got := clock.handle.take_message(clock.msg_type, True)) is not None:
-            taken.append(got[0])
-        if taken:
-            clock.handler(taken)
+        if clock is not None:
+            HotLoop.take([clock])
 
     def ready(self, topics: tuple[str, ...]) -> bool:
         """Subscribed to each of ``topics`` and matched with its publisher."""

@@ -107,7 +107,7 @@ class HotLoop:
             return self._subs, self._wait_set
 
     @staticmethod
-    def _take(subs: list[HotSubscription]) -> bool:
+    def take(subs: list[HotSubscription]) -> bool:
         """Hand what each subscription has (up to MAX_TAKE) to its handler; whether any was taken."""
         any_taken = False
         for sub in subs:
@@ -148,12 +148,12 @@ class HotLoop:
                 else:
                     stop.wait(timeout)
                 with node.lock:
-                    self._take(subs)
+                    self.take(subs)
                     deadline = node.tick(time.monotonic())
             if drain and context.ok():
                 subs, _ = self._waiter()
                 with node.lock:
-                    while self._take(subs):
+                    while self.take(subs):
                         pass
         finally:
             done.set()

@@ -88,6 +88,19 @@ def logs(procs: list[Proc]) -> str:
     return "\n".join(f"--- {p.name}\n{p.log.read_text()}" for p in procs)
 
 
+def wait_log(proc: Proc, text: str, timeout: float = 2 * DISCOVERY, probe: Probe | None = None) -> str:
+    """``proc``'s log once it holds ``text`` (the process must stay alive meanwhile); ``probe``:
+    spun while waiting, so that it keeps receiving."""
+    deadline = time.monotonic() + timeout
+    while text not in proc.log.read_text():
+        assert time.monotonic() < deadline and proc.popen.poll() is None, proc.log.read_text()
+        if probe is None:
+            time.sleep(0.1)
+        else:
+            probe.spin_until(lambda: False, 0.1)
+    return proc.log.read_text()
+
+
 class Result(NamedTuple):
     """A finished ``ptsmc`` call (compares equal to ``Result(code, stdout, stderr)``)."""
     returncode: int
