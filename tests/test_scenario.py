@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from ptsmc_core.paper import EXAMPLE6_REFERENCE, Q0_TWO_LINK
@@ -60,6 +60,8 @@ NUMBERISH = st.text(alphabet="0123456789+-.eExXabcdfinINFtyNAp_ ", min_size=1, m
 
 @settings(max_examples=3000, deadline=None)
 @given(NUMBERISH)
+@example("1E-324")  # underflows to 0 from a non-zero digit: ERANGE in strtod, so a string for rcl
+@example("0e-400")  # an exact zero: a double
 def test_scalars_are_typed_as_rcl_types_them(text: str) -> None:
     if text.strip() != text or "_" in text:  # YAML strips plain scalars; no digit separators in C
         text = text.strip().replace("_", "") or "0"

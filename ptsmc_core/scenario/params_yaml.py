@@ -50,9 +50,17 @@ def _double(text: str) -> float | None:
         return None
     if math.isinf(value) and "inf" not in text.lower():
         return None  # strtod: overflow is ERANGE
-    if value != 0.0 and abs(value) < _DBL_MIN:
-        return None  # strtod: underflow is ERANGE
+    if abs(value) < _DBL_MIN and (value != 0.0 or _nonzero_mantissa(text)):
+        return None  # strtod: underflow (a subnormal, or 0 from non-zero digits) is ERANGE
     return value
+
+
+def _nonzero_mantissa(text: str) -> bool:
+    """Whether the digits before the exponent of a decimal or hex float literal are not all zero."""
+    body = text.strip().lstrip("+-")
+    if body[:2].lower() == "0x":
+        return any(c in "123456789abcdefABCDEF" for c in body[2:].split("p")[0].split("P")[0])
+    return any(c in "123456789" for c in body.split("e")[0].split("E")[0])
 
 
 def scalar(text: str) -> Any:
