@@ -115,8 +115,14 @@ def test_stale_socket_and_crashed_daemon(home: Path) -> None:
     assert out(run(home, 'daemon', 'status')) == (0, 'The daemon is not running\n', '')
     assert out(run(home, 'daemon', 'start')) == (0, 'The daemon has been started\n', '')
     assert set(running(home).values()) - {pid}
-    found = run(home, 'node', 'list')
-    assert NODE in found.stdout.splitlines(), found
+    # the new daemon answers at once; under load its discovery of the node may take a few seconds
+    listings: list[str] = []
+
+    def listed() -> bool:
+        listings.append(run(home, 'node', 'list').stdout)
+        return NODE in listings[-1].splitlines()
+
+    assert wait_until(listed, 30.0), listings
 
 
 def test_other_environment_is_not_used(home: Path) -> None:
