@@ -6,6 +6,7 @@ the test process talks to them through its own rclpy context (a "probe" node).
 from __future__ import annotations
 
 import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -150,6 +151,9 @@ def test_cli_round_trips(probe: Probe, tmp_path: Path) -> None:
             ["param", "get", SIM, "mode", *wait],
         )
         (get_tc1,) = ptsmc_all(["param", "get", CONTROLLER, "Tc1", *wait])
+        deadline = time.monotonic() + 2 * DISCOVERY  # the graph daemon these calls started may not
+        while not {CONTROLLER, SIM} <= set(node_list.stdout.split()) and time.monotonic() < deadline:
+            (node_list,) = ptsmc_all(["node", "list"])  # have discovered every node yet (under load)
         assert interrupt(procs) == {"ptsmc_controller": 0, "sim_robot_node": 0}, logs(procs)
 
     assert (set_tc1.returncode, set_tc1.stdout) == (0, "Set parameter successful\n"), set_tc1.stderr
